@@ -1,0 +1,1 @@
+"""Geometry, time, message types, transform tree and config: imported by every layer."""

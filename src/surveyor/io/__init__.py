@@ -1,0 +1,1 @@
+"""Readers and writers: every reader yields ``core`` messages in time order and counts skips."""
