@@ -57,7 +57,7 @@ def load_config(
         if loaded is not None and not isinstance(loaded, dict):
             raise ConfigError(f"{path}: top level must be a mapping")
         data = loaded or {}
-    data = model().model_dump() | data if not data else _deep_merge(model().model_dump(), data)
+    data = _deep_merge(model().model_dump(), data)
     apply_overrides(data, overrides or [])
     try:
         return model.model_validate(data)

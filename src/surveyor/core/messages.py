@@ -6,7 +6,7 @@ Stamps are float64 seconds. Frames follow REP 105 names (``base_link``, ``odom``
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
@@ -15,7 +15,7 @@ F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
 
 
-class EchoMode(str, Enum):
+class EchoMode(StrEnum):
     FIRST = "first"
     LAST = "last"
     STRONGEST = "strongest"

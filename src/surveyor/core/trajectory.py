@@ -57,7 +57,9 @@ class Trajectory:
             return 0.0
         return float(np.linalg.norm(np.diff(self.positions, axis=0), axis=1).sum())
 
-    def at(self, t: ArrayLike, max_gap: float = 0.5) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    def at(
+        self, t: ArrayLike, max_gap: float = 0.5
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """Poses (N, 4, 4) at times ``t`` and a mask of those that could be answered.
 
         A time exactly on a row takes that row; a time between two rows less than ``max_gap``

@@ -33,11 +33,15 @@ class _Edge:
         if i == 0:
             if self.stamps[0] - t <= tolerance:
                 return self.mats[0]
-            raise TransformError(f"time {t:.6f} is before the first transform ({self.stamps[0]:.6f})")
+            raise TransformError(
+                f"time {t:.6f} is before the first transform ({self.stamps[0]:.6f})"
+            )
         if i == len(self.stamps):
             if t - self.stamps[-1] <= tolerance:
                 return self.mats[-1]
-            raise TransformError(f"time {t:.6f} is after the last transform ({self.stamps[-1]:.6f})")
+            raise TransformError(
+                f"time {t:.6f} is after the last transform ({self.stamps[-1]:.6f})"
+            )
         t0, t1 = self.stamps[i - 1], self.stamps[i]
         alpha = 0.0 if t1 == t0 else (t - t0) / (t1 - t0)
         return se3.interpolate(self.mats[i - 1], self.mats[i], alpha)

@@ -1,0 +1,41 @@
+# surveyor: every target installs what it needs, so each works alone on a fresh clone.
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+DATA   ?= ../shared/data
+
+.PHONY: install demo test lint format bench bench-info bench-slam2d clean
+
+install: $(VENV)/.installed
+
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[dev]'
+	touch $@
+
+demo: install
+	$(PY) -m surveyor.cli.demo --out demo_out
+
+test: install
+	$(PY) -m ruff check src tests benchmarks
+	$(PY) -m ruff format --check src tests benchmarks
+	$(PY) -m pytest
+
+lint: install
+	$(PY) -m ruff check src tests benchmarks
+
+format: install
+	$(PY) -m ruff format src tests benchmarks
+	$(PY) -m ruff check --fix src tests benchmarks
+
+bench: bench-info bench-slam2d
+
+bench-info: install
+	$(PY) benchmarks/bench_info.py --data $(DATA)
+
+bench-slam2d: install
+	$(PY) benchmarks/bench_slam2d.py --data $(DATA)
+
+clean:
+	rm -rf $(VENV) demo_out .pytest_cache .ruff_cache

@@ -1,0 +1,1 @@
+"""The ``surveyor`` command: thin wrappers that parse, call the library and report."""

@@ -1,0 +1,33 @@
+"""What every sub-command shares: one-line error reporting and exit codes."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import TypeVar
+
+import typer
+from rich.console import Console
+
+from surveyor.core.errors import SurveyorError
+
+console = Console(stderr=True)
+T = TypeVar("T")
+
+
+@contextmanager
+def cli_errors() -> Iterator[None]:
+    """Turn library errors into one line on stderr and exit code 2 (never a traceback)."""
+    try:
+        yield
+    except SurveyorError as e:
+        console.print(f"[red]error:[/red] {e}", highlight=False, markup=True)
+        raise typer.Exit(2) from None
+    except (OSError, ValueError) as e:
+        console.print(f"[red]error:[/red] {e}", highlight=False)
+        raise typer.Exit(2) from None
+
+
+def run(fn: Callable[[], T]) -> T:
+    with cli_errors():
+        return fn()

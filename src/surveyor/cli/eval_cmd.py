@@ -1,0 +1,91 @@
+"""``surveyor eval relations|ate|rpe``: score a trajectory; ``--json`` for other tools."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from surveyor.cli.common import cli_errors, console
+from surveyor.eval.alignment import Alignment
+from surveyor.eval.ate import ate
+from surveyor.eval.relation_metric import relation_errors
+from surveyor.eval.rpe import DeltaUnit, rpe
+from surveyor.io.relations_file import read_relations
+from surveyor.io.tum import read_tum
+
+app = typer.Typer(no_args_is_help=True, add_completion=False)
+
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
+
+
+def _emit(title: str, summary: dict[str, object], as_json: bool) -> None:
+    if as_json:
+        typer.echo(json.dumps(summary))
+        return
+    table = Table(title=title, show_header=False)
+    for k, v in summary.items():
+        table.add_row(k, f"{v:.6g}" if isinstance(v, float) else str(v))
+    console.print(table)
+
+
+@app.command("relations")
+def relations_cmd(
+    trajectory: Annotated[Path, typer.Argument(help="TUM trajectory to score.")],
+    relations: Annotated[Path, typer.Argument(help="Relations file: t1 t2 x y z roll pitch yaw.")],
+    as_json: JsonOpt = False,
+    errors_out: Annotated[
+        Path | None, typer.Option(help="Write per-relation errors (t1 t2 trans_m rot_deg).")
+    ] = None,
+    max_gap: Annotated[
+        float, typer.Option(help="Interpolate between rows closer than this (s).")
+    ] = 0.5,
+) -> None:
+    """Kümmerle relation metric of TRAJECTORY against ground-truth RELATIONS."""
+    with cli_errors():
+        errs = relation_errors(read_tum(trajectory), read_relations(relations), max_gap=max_gap)
+        summary = errs.summary()
+        if errors_out is not None:
+            np.savetxt(errors_out, errs.rows(), fmt="%.9f", header="t1 t2 trans_err_m rot_err_deg")
+        _emit(f"relations: {trajectory.name}", summary, as_json)
+
+
+@app.command("ate")
+def ate_cmd(
+    trajectory: Annotated[Path, typer.Argument(help="Estimated TUM trajectory.")],
+    ground_truth: Annotated[Path, typer.Argument(help="Reference TUM trajectory.")],
+    align: Annotated[Alignment, typer.Option(help="Umeyama alignment before scoring.")] = (
+        Alignment.SE3
+    ),
+    max_diff: Annotated[float, typer.Option(help="Max stamp difference to match (s).")] = 0.01,
+    offset: Annotated[
+        float, typer.Option(help="Add to reference stamps before matching (s).")
+    ] = 0.0,
+    as_json: JsonOpt = False,
+) -> None:
+    """Absolute trajectory error of TRAJECTORY against GROUND_TRUTH."""
+    with cli_errors():
+        res = ate(read_tum(trajectory), read_tum(ground_truth), align, max_diff, offset)
+        _emit(f"ATE: {trajectory.name}", res.summary(), as_json)
+
+
+@app.command("rpe")
+def rpe_cmd(
+    trajectory: Annotated[Path, typer.Argument(help="Estimated TUM trajectory.")],
+    ground_truth: Annotated[Path, typer.Argument(help="Reference TUM trajectory.")],
+    delta: Annotated[float, typer.Option(help="Pair spacing.")] = 1.0,
+    unit: Annotated[DeltaUnit, typer.Option(help="Spacing in frames or metres.")] = (
+        DeltaUnit.FRAMES
+    ),
+    all_pairs: Annotated[bool, typer.Option(help="Use every pair, not consecutive ones.")] = False,
+    max_diff: Annotated[float, typer.Option(help="Max stamp difference to match (s).")] = 0.01,
+    as_json: JsonOpt = False,
+) -> None:
+    """Relative pose error of TRAJECTORY against GROUND_TRUTH."""
+    with cli_errors():
+        res = rpe(read_tum(trajectory), read_tum(ground_truth), delta, unit, all_pairs, max_diff)
+        _emit(f"RPE: {trajectory.name}", res.summary(), as_json)

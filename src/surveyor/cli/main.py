@@ -1,0 +1,23 @@
+"""Entry point: ``surveyor <sub-command>``. Each sub-command lives in its own module."""
+
+from __future__ import annotations
+
+import typer
+
+from surveyor.cli import eval_cmd, info_cmd, sim_cmd, trajectory_cmd
+
+app = typer.Typer(
+    name="surveyor",
+    help="LiDAR mapping, localization and evaluation without ROS.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+info_cmd.register(app)
+sim_cmd.register(app)
+trajectory_cmd.register(app)
+app.add_typer(eval_cmd.app, name="eval", help="Score trajectories: relations, ate, rpe.")
+
+
+if __name__ == "__main__":
+    app()

@@ -1,0 +1,1 @@
+"""Evaluation: the Kümmerle relation metric, ATE/RPE with Umeyama alignment, map metrics."""

@@ -1,0 +1,42 @@
+"""Collect a pose topic (Odometry or PoseStamped) of a log into a trajectory."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from surveyor.core.errors import InputError
+from surveyor.core.messages import Odometry, PoseStamped
+from surveyor.core.trajectory import Trajectory
+from surveyor.io.log_reader import open_log
+
+POSE_KINDS = ("Odometry", "PoseStamped")
+
+
+def pose_topics(path: str | Path) -> list[str]:
+    with open_log(path) as log:
+        return [t.name for t in log.topics() if t.kind in POSE_KINDS]
+
+
+def trajectory_from_topic(path: str | Path, topic: str | None = None) -> Trajectory:
+    """The poses of ``topic`` (default: the first odometry topic) by header stamp."""
+    with open_log(path) as log:
+        kinds = {t.name: t.kind for t in log.topics()}
+        if topic is None:
+            topic = next((n for n, k in kinds.items() if k == "Odometry"), None) or next(
+                (n for n, k in kinds.items() if k == "PoseStamped"), None
+            )
+            if topic is None:
+                raise InputError(str(path), "no Odometry or PoseStamped topic")
+        elif kinds.get(topic) not in POSE_KINDS:
+            raise InputError(str(path), f"topic {topic!r} is not an Odometry/PoseStamped topic")
+        stamps, pos, quat = [], [], []
+        for _, msg in log.messages([topic]):
+            if isinstance(msg, Odometry | PoseStamped):
+                stamps.append(msg.stamp)
+                pos.append(msg.position)
+                quat.append(msg.orientation)
+    if not stamps:
+        raise InputError(str(path), f"topic {topic!r} holds no messages")
+    return Trajectory(np.asarray(stamps), np.asarray(pos), np.asarray(quat)).sorted()

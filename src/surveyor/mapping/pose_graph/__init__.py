@@ -1,0 +1,1 @@
+"""Global SLAM's pose graph: constraints, sparse pose adjustment."""
