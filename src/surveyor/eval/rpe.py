@@ -83,11 +83,14 @@ def rpe(
     unit: DeltaUnit = DeltaUnit.FRAMES,
     all_pairs: bool = False,
     max_diff: float = 0.01,
+    pairs_from_reference: bool = False,
 ) -> RpeResult:
+    """Pairs are spaced along the estimate by default (as evo does), or along the reference."""
     ia, ib = associate(est.stamps, ref.stamps, max_diff=max_diff)
     e = est.subset(ia).matrices()
     r = ref.subset(ib).matrices()
-    i, j = pair_indices(r[:, :3, 3], delta, unit, all_pairs)
+    spaced = r if pairs_from_reference else e
+    i, j = pair_indices(spaced[:, :3, 3], delta, unit, all_pairs)
     if len(i) == 0:
         raise SurveyorError(f"no pose pairs {delta} {unit.value} apart")
     err = se3.inverse(se3.between(r[i], r[j])) @ se3.between(e[i], e[j])

@@ -48,6 +48,10 @@ def open_log(path: str | Path, **options: object) -> LogReader:
         from surveyor.io.carmen import CarmenReader
 
         return CarmenReader(p, **options)  # type: ignore[arg-type]
+    if name.endswith(".dat"):  # BreezySLAM rover logs
+        from surveyor.io.rover_dat import RoverDatReader
+
+        return RoverDatReader(p, **options)  # type: ignore[arg-type]
     from surveyor.io.rosbag import RosbagReader
 
     return RosbagReader(p, **options)  # type: ignore[arg-type]

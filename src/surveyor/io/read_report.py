@@ -14,12 +14,20 @@ class ReadReport:
     problems: list[str] = field(default_factory=list)  # first few one-line messages
     max_problems: int = 20
 
+    def clear(self) -> None:
+        """Forget all counts (a reader starting a new pass; callers keep the same object)."""
+        self.read.clear()
+        self.skipped.clear()
+        self.problems.clear()
+
     def count(self, topic: str) -> None:
         self.read[topic] += 1
 
-    def skip(self, reason: str, record: int | str | None = None, detail: str = "") -> None:
-        """Count a skipped record and keep a one-line message naming file, record and problem."""
-        self.skipped[reason] += 1
+    def skip(
+        self, reason: str, record: int | str | None = None, detail: str = "", n: int = 1
+    ) -> None:
+        """Count ``n`` skipped records and keep a one-line message naming file, record, problem."""
+        self.skipped[reason] += n
         if len(self.problems) < self.max_problems:
             where = self.path if record is None else f"{self.path}: record {record}"
             self.problems.append(f"{where}: {reason}" + (f" ({detail})" if detail else ""))

@@ -1,4 +1,4 @@
-"""Ground-truth relation files of the Freiburg/Kümmerle benchmark: ``t1 t2 x y z roll pitch yaw``."""
+"""Ground-truth relation files of the Kümmerle benchmark: ``t1 t2 x y z roll pitch yaw``."""
 
 from __future__ import annotations
 

@@ -1,0 +1,1 @@
+"""Odometry and fusion: wheel kinematics, IMU, EKF/UKF, the pose extrapolator SLAM uses."""

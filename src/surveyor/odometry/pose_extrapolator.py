@@ -1,0 +1,50 @@
+"""Predicts the tracking pose at a new scan time from odometry, or from past matched poses.
+
+With odometry, the prediction is the last matched pose moved by the odometry delta between the
+two scan times. Without odometry it repeats the last per-scan motion: per-scan rather than
+per-second, because logs such as intel stamp scans at delivery time and velocities from stamps
+are then wildly wrong.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from surveyor.core import se2
+from surveyor.odometry.odometry_buffer import OdometryBuffer
+
+F64 = NDArray[np.float64]
+
+
+class PoseExtrapolator:
+    def __init__(self, odometry: OdometryBuffer | None = None, damping: float = 0.5) -> None:
+        self.odometry = odometry
+        self.damping = damping  # fraction of the last motion assumed to continue without odom
+        self._last_time: float | None = None
+        self._last_pose: F64 | None = None
+        self._last_delta = np.zeros(3)
+        self._last_odom: F64 | None = None
+
+    @property
+    def initialized(self) -> bool:
+        return self._last_pose is not None
+
+    def uses_odometry_at(self, t: float) -> bool:
+        return self.odometry is not None and self.odometry.covers(t, tolerance=0.5)
+
+    def predict(self, t: float) -> F64:
+        if self._last_pose is None:
+            return np.zeros(3)
+        if self._last_odom is not None and self.uses_odometry_at(t):
+            assert self.odometry is not None
+            delta = se2.between(self._last_odom, self.odometry.at(t))
+            return se2.compose(self._last_pose, delta)
+        return se2.compose(self._last_pose, self.damping * self._last_delta)
+
+    def add_pose(self, t: float, pose: F64) -> None:
+        if self._last_pose is not None:
+            self._last_delta = se2.between(self._last_pose, pose)
+        self._last_time = t
+        self._last_pose = np.asarray(pose, dtype=np.float64).copy()
+        self._last_odom = self.odometry.at(t) if self.uses_odometry_at(t) else None

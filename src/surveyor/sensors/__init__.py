@@ -1,0 +1,1 @@
+"""Sensor preprocessing: pure functions on messages and arrays (filters, sync, frame fixes)."""
