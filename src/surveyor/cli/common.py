@@ -21,10 +21,10 @@ def cli_errors() -> Iterator[None]:
     try:
         yield
     except SurveyorError as e:
-        console.print(f"[red]error:[/red] {e}", highlight=False, markup=True)
+        console.print(f"[red]error:[/red] {e}", highlight=False, markup=True, soft_wrap=True)
         raise typer.Exit(2) from None
     except (OSError, ValueError) as e:
-        console.print(f"[red]error:[/red] {e}", highlight=False)
+        console.print(f"[red]error:[/red] {e}", highlight=False, soft_wrap=True)
         raise typer.Exit(2) from None
 
 

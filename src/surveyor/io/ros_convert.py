@@ -10,7 +10,11 @@ Conventions worth knowing:
 * ``geometry_msgs/Vector3Stamped`` is read as wheel state: ``vector.x`` = speed (m/s),
   ``vector.y`` = steering angle (rad), ``vector.z`` ignored;
   ``ackermann_msgs/AckermannDriveStamped`` (when the log defines it) maps ``drive.speed`` and
-  ``drive.steering_angle`` the same way;
+  ``drive.steering_angle`` the same way; NaN means "not measured" and becomes ``None``;
+* ``sensor_msgs/JointState`` with joints named ``left_wheel`` and ``right_wheel`` carries
+  encoder counts in ``position`` (what :mod:`surveyor.io.ros2_mcap_writer` writes) and becomes
+  ``WheelState(left_ticks, right_ticks)``; other joint states (arms, wheel angles in radians)
+  are not wheel counts and are skipped as unconvertible;
 * ``sensor_msgs/Imu`` orientation is ``None`` when ``orientation_covariance[0] == -1``
   (REP 145: "no estimate") or the quaternion is all zeros;
 * ``PointCloud2`` per-point times become offsets in seconds from the header stamp, see
@@ -19,6 +23,7 @@ Conventions worth knowing:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache, partial
@@ -59,6 +64,7 @@ KINDS: dict[str, str] = {
     "geometry_msgs/msg/TwistWithCovarianceStamped": "Twist",
     "geometry_msgs/msg/Vector3Stamped": "WheelState",
     "ackermann_msgs/msg/AckermannDriveStamped": "WheelState",
+    "sensor_msgs/msg/JointState": "WheelState",
     "geometry_msgs/msg/PoseStamped": "PoseStamped",
     "geometry_msgs/msg/PoseWithCovarianceStamped": "PoseStamped",
 }
@@ -143,8 +149,9 @@ _PF_TYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "
 INTENSITY_NAMES = ("intensity", "intensities", "i")
 RING_NAMES = ("ring", "channel", "line")
 TIME_NAMES = ("time", "t", "timestamp", "offset_time")
-# Plausible spread of per-point times around the header stamp: sweeps last <= ~1 s.
-_TIME_WINDOW_S = 10.0
+# Plausible spread of per-point times around the header stamp: a sweep lasts < 1 s.
+_TIME_WINDOW_S = 1.0
+_TIME_WINDOW_NS = 1_000_000_000
 
 
 @dataclass(frozen=True, slots=True)
@@ -254,34 +261,41 @@ def point_time_offsets(raw: np.ndarray, stamp_ns_: int) -> NDArray[np.float64] |
 
     Drivers disagree: Velodyne ``time`` is float seconds relative to the stamp, Ouster ``t`` and
     Livox ``offset_time`` are integer nanoseconds relative, Hesai/RoboSense ``timestamp`` is
-    absolute float seconds, livox_ros_driver2 ``timestamp`` absolute float nanoseconds. The first
-    reading that puts the points within 10 s of the stamp wins; ``None`` if none does (then the
-    times cannot be trusted for motion compensation).
+    absolute float seconds, livox_ros_driver2 ``timestamp`` absolute float nanoseconds. A reading
+    is plausible when it puts every point within 1 s of the stamp (a sweep is shorter); floats
+    are tried as seconds, then as nanoseconds, integers as nanoseconds; relative vs. absolute is
+    settled by which is closer to the stamp (which also copes with clocks starting near 0).
+    ``None`` if nothing is plausible, e.g. times on another clock: they cannot be used for motion
+    compensation then, and guessing would be worse.
     """
     if raw.size == 0:
         return np.zeros(0, dtype=np.float64)
-    stamp_s = stamp_ns_ * 1e-9
     if raw.dtype.kind in "iu":
         v = raw.astype(np.int64)
         lo, hi = int(v.min()), int(v.max())
-        if max(abs(lo), abs(hi)) * 1e-9 <= _TIME_WINDOW_S:  # relative ns
-            return v * 1e-9
-        if abs((lo + hi) // 2 - stamp_ns_) * 1e-9 <= _TIME_WINDOW_S:  # absolute ns, exact
-            return (v - stamp_ns_) * 1e-9
+        rel = max(abs(lo), abs(hi))
+        absolute = max(abs(lo - stamp_ns_), abs(hi - stamp_ns_))
+        if min(rel, absolute) > _TIME_WINDOW_NS:
+            return None
+        # integer nanoseconds: subtract exactly in int64, scale last
+        return v * 1e-9 if rel <= absolute else (v - stamp_ns_) * 1e-9
+    f = raw.astype(np.float64)
+    lo_f, hi_f = float(f.min()), float(f.max())
+    if not (math.isfinite(lo_f) and math.isfinite(hi_f)):
         return None
-    v = raw.astype(np.float64)
-    lo, hi = float(v.min()), float(v.max())
-    if not (np.isfinite(lo) and np.isfinite(hi)):
-        return None
-    mid = 0.5 * (lo + hi)
-    if max(abs(lo), abs(hi)) <= _TIME_WINDOW_S:  # relative s
-        return v
-    if abs(mid - stamp_s) <= _TIME_WINDOW_S:  # absolute s
-        return v - stamp_s
-    if abs(mid * 1e-9 - stamp_s) <= _TIME_WINDOW_S:  # absolute ns
-        return (v - float(stamp_ns_)) * 1e-9
-    if max(abs(lo), abs(hi)) * 1e-9 <= _TIME_WINDOW_S:  # relative ns
-        return v * 1e-9
+    stamp_s = stamp_ns_ * 1e-9
+    # Units first (seconds before nanoseconds), then, within a unit, the reference (relative or
+    # absolute) that puts the points closer to the stamp.
+    for scale in (1.0, 1e-9):
+        rel = max(abs(lo_f * scale), abs(hi_f * scale))
+        absolute = max(abs(lo_f * scale - stamp_s), abs(hi_f * scale - stamp_s))
+        if min(rel, absolute) > _TIME_WINDOW_S:
+            continue
+        if rel <= absolute:
+            return f * scale
+        if scale == 1.0:
+            return f - stamp_s
+        return (f - float(stamp_ns_)) * 1e-9  # subtract before scaling: keeps precision
     return None
 
 
@@ -433,6 +447,11 @@ def convert_twist_stamped(m: Any) -> Converted:
     )
 
 
+def _measured(x: float) -> float | None:
+    x = float(x)
+    return None if math.isnan(x) else x
+
+
 def convert_vector3_wheel(m: Any) -> Converted:
     h = m.header
     v = m.vector
@@ -440,8 +459,31 @@ def convert_vector3_wheel(m: Any) -> Converted:
         WheelState(
             stamp=_sec(h.stamp),
             frame_id=_frame(h.frame_id),
-            speed=float(v.x),
-            steering=float(v.y),
+            speed=_measured(v.x),
+            steering=_measured(v.y),
+        ),
+    )
+
+
+WHEEL_JOINTS = ("left_wheel", "right_wheel")
+
+
+def convert_joint_state_wheels(m: Any) -> Converted:
+    names = list(m.name)
+    if not all(j in names for j in WHEEL_JOINTS) or len(m.position) != len(names):
+        raise ValueError("JointState without left_wheel/right_wheel encoder counts")
+
+    def ticks(joint: str) -> int | None:
+        v = float(m.position[names.index(joint)])
+        return None if math.isnan(v) else round(v)
+
+    h = m.header
+    return (
+        WheelState(
+            stamp=_sec(h.stamp),
+            frame_id=_frame(h.frame_id),
+            left_ticks=ticks("left_wheel"),
+            right_ticks=ticks("right_wheel"),
         ),
     )
 
@@ -453,8 +495,8 @@ def convert_ackermann(m: Any) -> Converted:
         WheelState(
             stamp=_sec(h.stamp),
             frame_id=_frame(h.frame_id),
-            speed=float(d.speed),
-            steering=float(d.steering_angle),
+            speed=_measured(d.speed),
+            steering=_measured(d.steering_angle),
         ),
     )
 
@@ -491,6 +533,7 @@ def make_converter(msgtype: str, topic: str, echo: EchoMode = EchoMode.FIRST) ->
         "geometry_msgs/msg/PoseStamped": convert_pose,
         "geometry_msgs/msg/PoseWithCovarianceStamped": convert_pose,
         "sensor_msgs/msg/PointCloud2": convert_pointcloud2,
+        "sensor_msgs/msg/JointState": convert_joint_state_wheels,
     }
     if msgtype in simple:
         return simple[msgtype]

@@ -110,6 +110,8 @@ def _decompress(kind: str, data: bytes) -> bytes:
 
 
 class Ros1Scan:
+    """A ROS 1 bag read record by record; lists connections and counts messages on open."""
+
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self.connections: list[ScanConnection] = []
@@ -120,7 +122,7 @@ class Ros1Scan:
         self.typestore = get_typestore(Stores.EMPTY)
         counts: dict[int, int] = {}
         lo, hi = None, None
-        for cid, t, _raw in self._walk(set()):
+        for cid, t, _ in self._walk(set(), payload=False):
             counts[cid] = counts.get(cid, 0) + 1
             lo = t if lo is None or t < lo else lo
             hi = t if hi is None or t > hi else hi
@@ -162,8 +164,11 @@ class Ros1Scan:
         self._by_id[cid] = conn
         self.connections.append(conn)
 
-    def _walk(self, wanted: Collection[int]) -> Iterator[tuple[int, int, bytes]]:
-        """``(conn id, time ns, raw)`` of every message (of ``wanted`` ids, if any)."""
+    def _walk(
+        self, wanted: Collection[int], payload: bool = True
+    ) -> Iterator[tuple[int, int, bytes]]:
+        """``(conn id, time ns, raw)`` of every message (of ``wanted`` ids, if any); ``raw`` is
+        empty unless ``payload`` (the listing pass needs no copies)."""
         self.damage = None
         with self.path.open("rb") as f:
             if f.read(len(_MAGIC)) != _MAGIC:
@@ -183,7 +188,7 @@ class Ros1Scan:
                 try:
                     if op == _OP_CHUNK:
                         raw = _decompress(head["compression"].decode(), data)
-                        batch = list(self._chunk_messages(raw, wanted))
+                        batch = list(self._chunk_messages(raw, wanted, payload))
                         batch.sort(key=lambda m: m[1])
                         yield from batch
                     elif op == _OP_CONN:
@@ -231,13 +236,13 @@ class Ros1Scan:
         return op, head, b"", True
 
     def _chunk_messages(
-        self, raw: bytes, wanted: Collection[int]
+        self, raw: bytes, wanted: Collection[int], payload: bool
     ) -> Iterator[tuple[int, int, bytes]]:
         for h0, h1, d0, d1 in _records(raw):
             op, cid, t = _op_conn_time(raw, h0, h1)
             if op == _OP_MSG:
                 if not wanted or cid in wanted:
-                    yield cid, t, raw[d0:d1]
+                    yield cid, t, raw[d0:d1] if payload else b""
             elif op == _OP_CONN:
                 self._connection(_fields(raw[h0:h1]), memoryview(raw)[d0:d1])
 

@@ -174,6 +174,18 @@ def _apply_step(poses, var_index, dx):  # type: ignore[no-untyped-def]
     return out
 
 
+def _solve_spd(a: sp.csc_matrix, b: F64) -> F64:
+    """Solve a sparse SPD system. Minimum-degree ordering on AᵀA+A and symmetric mode matter:
+    with scipy's default COLAMD a 21k-variable pose graph takes ~50 s, with these ~0.2 s."""
+    lu = spla.splu(
+        a,
+        permc_spec="MMD_AT_PLUS_A",
+        diag_pivot_thresh=0.0,
+        options={"SymmetricMode": True},
+    )
+    return lu.solve(b)
+
+
 def edge_costs(graph: PoseGraph2D) -> F64:
     """Per-edge squared whitened residual (before the robust loss)."""
     w = np.empty(len(graph.i))
@@ -211,7 +223,7 @@ def solve(graph: PoseGraph2D, options: SolverOptions | None = None) -> SolveSumm
         while lam <= opt.max_lambda:
             damped = h + sp.diags(lam * np.maximum(diag, 1e-9), format="csc")
             try:
-                step = spla.spsolve(damped, -g)
+                step = _solve_spd(damped, -g)
             except RuntimeError:
                 lam *= 10
                 continue

@@ -1,0 +1,76 @@
+"""``surveyor map INPUT -o DIR``: 2D SLAM over a log, writing map, trajectory and report."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+from surveyor.cli.common import cli_errors, console
+from surveyor.core.config import load_config
+from surveyor.mapping.log_mapper import map_log
+from surveyor.mapping.map_config import MapConfig
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("map")
+    def map_cmd(
+        log: Annotated[Path, typer.Argument(help="ROS 1/2 bag, MCAP, CARMEN log or sim output.")],
+        out: Annotated[Path, typer.Option("-o", "--out", help="Output folder.")],
+        config: Annotated[Path | None, typer.Option(help="YAML config file.")] = None,
+        set_: Annotated[
+            list[str] | None, typer.Option("--set", help="Override: key.path=value.")
+        ] = None,
+        scan_topic: Annotated[str | None, typer.Option(help="LaserScan topic.")] = None,
+        odom_topic: Annotated[str | None, typer.Option(help="Odometry topic.")] = None,
+        no_odometry: Annotated[bool, typer.Option(help="Laser-only mapping.")] = False,
+        quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
+    ) -> None:
+        """Build an occupancy-grid map and an optimized trajectory from LOG."""
+        with cli_errors():
+            overrides = list(set_ or [])
+            if scan_topic:
+                overrides.append(f"input.scan_topic={scan_topic}")
+            if odom_topic:
+                overrides.append(f"input.odom_topic={odom_topic}")
+            if no_odometry:
+                overrides.append("input.use_odometry=false")
+            if log.is_dir() and (log / "sim.mcap").exists():
+                log = log / "sim.mcap"  # `surveyor sim` output folder
+            cfg = load_config(MapConfig, config, overrides)
+            t0 = time.perf_counter()
+            with Progress(
+                TextColumn("[bold]mapping"),
+                BarColumn(),
+                TextColumn("{task.completed}/{task.total} scans"),
+                TextColumn("{task.fields[rtf]}"),
+                TimeElapsedColumn(),
+                console=console,
+                disable=quiet,
+                transient=True,
+            ) as bar:
+                task = bar.add_task("map", total=None, rtf="")
+
+                def progress(done: int, total: int, log_seconds: float) -> None:
+                    if done % 25 == 0 or done == total:
+                        wall = time.perf_counter() - t0
+                        rtf = f"{log_seconds / wall:5.1f}x real time" if wall > 0 else ""
+                        bar.update(task, completed=done, total=total, rtf=rtf)
+
+                result = map_log(log, out, cfg, progress)
+            r = result.report
+            for w in result.warnings:
+                console.print(f"[yellow]warning:[/yellow] {w}", soft_wrap=True)
+            skipped = sum(r["messages_skipped"].values())  # type: ignore[union-attr]
+            console.print(
+                f"{r['scans_used']} scans → {r['nodes']} nodes, {r['submaps']} submaps, "
+                f"{r['loop_closure_constraints']} loop closures; {skipped} messages skipped; "
+                f"{r['wall_seconds']:.1f} s wall, {r['real_time_factor']:.1f}x real time"
+            )
+            console.print(
+                f"map: {out / 'map.yaml'} (+ map.pgm, map.png); trajectory: "
+                f"{out / 'trajectory.tum'}; report: {out / 'report.json'}"
+            )

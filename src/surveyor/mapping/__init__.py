@@ -1,0 +1,1 @@
+"""2D SLAM: probability grids, range insertion, submaps, scan matching, pose graph."""

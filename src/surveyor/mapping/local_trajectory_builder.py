@@ -1,0 +1,98 @@
+"""Local SLAM: match each scan against the active submap, then insert it (Cartographer's 2D
+local trajectory builder).
+
+Per scan: predict the pose (odometry or past motion), voxel-filter the returns, optionally run
+the real-time correlative matcher around the prediction, refine with the least-squares matcher,
+and — when the motion filter accepts the scan — insert it into both active submaps. Every scan
+gets a local pose; only accepted scans become pose-graph nodes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field
+
+from surveyor.core import se2
+from surveyor.mapping.motion_filter import MotionFilter, MotionFilterOptions
+from surveyor.mapping.scan_matching.least_squares import LeastSquaresMatcher, LeastSquaresOptions
+from surveyor.mapping.scan_matching.real_time_correlative import (
+    RealTimeCorrelativeMatcher,
+    RealTimeCorrelativeOptions,
+)
+from surveyor.mapping.submaps import ActiveSubmaps, Submap, SubmapsOptions
+from surveyor.odometry.pose_extrapolator import PoseExtrapolator
+from surveyor.sensors.point_filters import (
+    AdaptiveVoxelFilterOptions,
+    adaptive_voxel_filter,
+    voxel_filter,
+)
+from surveyor.sensors.scan_points import RangeData
+
+F64 = NDArray[np.float64]
+
+
+class LocalSlamOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    voxel_filter_size: float = 0.025
+    adaptive_voxel_filter: AdaptiveVoxelFilterOptions = Field(
+        default_factory=AdaptiveVoxelFilterOptions
+    )
+    use_online_correlative_scan_matching: bool = True
+    real_time_correlative: RealTimeCorrelativeOptions = Field(
+        default_factory=RealTimeCorrelativeOptions
+    )
+    least_squares: LeastSquaresOptions = Field(default_factory=LeastSquaresOptions)
+    motion_filter: MotionFilterOptions = Field(default_factory=MotionFilterOptions)
+    submaps: SubmapsOptions = Field(default_factory=SubmapsOptions)
+
+
+@dataclass(slots=True)
+class LocalResult:
+    stamp: float
+    local_pose: F64  # tracking frame in the local SLAM frame
+    matched_points: F64  # filtered returns used for matching (tracking frame)
+    range_data: RangeData  # the full scan (tracking frame)
+    inserted_into: list[Submap]  # empty when the motion filter dropped the scan
+    score: float  # correlative score (mean probability), NaN when not run
+
+
+class LocalTrajectoryBuilder:
+    def __init__(self, options: LocalSlamOptions, extrapolator: PoseExtrapolator) -> None:
+        self.options = options
+        self.extrapolator = extrapolator
+        self.submaps = ActiveSubmaps(options.submaps)
+        self.motion_filter = MotionFilter(options.motion_filter)
+        self.correlative = RealTimeCorrelativeMatcher(options.real_time_correlative)
+        self.least_squares = LeastSquaresMatcher(options.least_squares)
+        self.num_scans = 0
+
+    def add_range_data(self, data: RangeData) -> LocalResult:
+        o = self.options
+        pts = voxel_filter(data.hits, o.voxel_filter_size)
+        pts = adaptive_voxel_filter(pts, o.adaptive_voxel_filter)
+        predicted = self.extrapolator.predict(data.stamp)
+        pose = predicted
+        score = float("nan")
+        submap = self.submaps.matching_submap
+        if len(pts) == 0:
+            # Nothing to match or insert; the scan still gets a (predicted) pose.
+            self.extrapolator.add_pose(data.stamp, pose)
+            return LocalResult(data.stamp, pose, pts, data, [], score)
+        if submap is not None and submap.num_range_data > 0:
+            initial = predicted
+            if o.use_online_correlative_scan_matching:
+                res = self.correlative.match(submap.grid, pts, predicted)
+                initial, score = res.pose, res.score
+            pose = self.least_squares.match(submap.grid, pts, initial, prior_pose=initial).pose
+        self.extrapolator.add_pose(data.stamp, pose)
+        self.num_scans += 1
+        inserted: list[Submap] = []
+        if not self.motion_filter.is_similar(data.stamp, pose):
+            hits = se2.transform_points(pose, data.hits)
+            misses = se2.transform_points(pose, data.misses)
+            origin = se2.transform_points(pose, data.origin[None, :])[0]
+            inserted = self.submaps.insert(hits, origin, misses)
+        return LocalResult(data.stamp, pose, pts, data, inserted, score)

@@ -1,0 +1,258 @@
+"""Map a whole log: stream scans (+ odometry, TF) through local and global SLAM, then write
+the products (map_server map, PNG, TUM trajectory with one row per scan, config, report).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from surveyor.core import se2
+from surveyor.core.config import dump_config
+from surveyor.core.errors import InputError, TransformError
+from surveyor.core.messages import LaserScan, Odometry, TransformStamped
+from surveyor.core.trajectory import Trajectory
+from surveyor.core.transform_tree import TransformTree
+from surveyor.io.log_reader import open_log
+from surveyor.io.map_files import OccupancyMap, write_map, write_png
+from surveyor.io.tum import write_tum
+from surveyor.mapping.local_trajectory_builder import LocalResult, LocalTrajectoryBuilder
+from surveyor.mapping.map_config import MapConfig
+from surveyor.mapping.map_render import render_grid
+from surveyor.mapping.pose_graph.pose_graph_2d import PoseGraph
+from surveyor.odometry.odometry_buffer import OdometryBuffer
+from surveyor.odometry.pose_extrapolator import PoseExtrapolator
+from surveyor.sensors.scan_points import RangeData, scan_to_range_data
+
+F64 = NDArray[np.float64]
+Progress = Callable[[int, int, float], None]  # scans done, scans total, log seconds done
+
+
+@dataclass
+class MappingResult:
+    trajectory: Trajectory  # one row per scan, tracking frame in the map frame
+    report: dict[str, object]
+    grid_path: Path | None = None
+    warnings: list[str] = field(default_factory=list)
+
+
+class SlamSession:
+    """Local + global SLAM over a stream of range data (no I/O)."""
+
+    def __init__(self, config: MapConfig, odometry: OdometryBuffer | None) -> None:
+        self.config = config
+        self.odometry = odometry
+        self.local = LocalTrajectoryBuilder(config.local_slam, PoseExtrapolator(odometry))
+        self.graph = PoseGraph(config.pose_graph)
+        self.scan_stamps: list[float] = []
+        self.scan_local: list[F64] = []
+        self.scan_last_node: list[int] = []  # newest node at or before each scan, -1 if none
+        self.node_scans: list[RangeData] = []
+
+    def add(self, data: RangeData) -> LocalResult:
+        res = self.local.add_range_data(data)
+        self.scan_stamps.append(res.stamp)
+        self.scan_local.append(res.local_pose)
+        if res.inserted_into:
+            odom = None
+            if self.odometry is not None and self.odometry.covers(res.stamp, tolerance=0.5):
+                odom = self.odometry.at(res.stamp)
+            self.graph.add_node(
+                res.stamp, res.local_pose, res.matched_points, res.inserted_into, odom
+            )
+            self.node_scans.append(data)
+        self.scan_last_node.append(len(self.graph.nodes) - 1)
+        return res
+
+    def finish(self) -> None:
+        g = self.graph
+        # Submaps still active are matched against like finished ones in the final pass.
+        for entry in g.submaps:
+            if not entry.submap.finished:
+                entry.submap.finish()
+        for sid in range(len(g.submaps)):
+            if sid not in g._finished_checked:
+                g._finished_checked.add(sid)
+                members = set(g.submaps[sid].node_ids)
+                for nid in range(len(g.nodes)):
+                    if nid not in members:
+                        g._try_constraint(sid, nid)
+        g.optimize(final=True)
+
+    def trajectory(self) -> Trajectory:
+        """Every scan's pose: its local pose moved by the local→global correction of the
+        neighbouring nodes, interpolated in time between them."""
+        t = np.asarray(self.scan_stamps)
+        local = np.asarray(self.scan_local).reshape(-1, 3)
+        nodes = self.graph.nodes
+        if not nodes:
+            return Trajectory.from_se2(t, local)
+        nt = np.array([n.stamp for n in nodes])
+        corr = np.array([se2.compose(n.global_pose, se2.inverse(n.local_pose)) for n in nodes])
+        prev = np.clip(np.asarray(self.scan_last_node), 0, len(nodes) - 1)
+        nxt = np.clip(prev + 1, 0, len(nodes) - 1)
+        before = np.asarray(self.scan_last_node) < 0
+        nxt = np.where(before, 0, nxt)
+        span = nt[nxt] - nt[prev]
+        alpha = np.where(span > 0, (t - nt[prev]) / np.where(span > 0, span, 1), 0.0)
+        c = se2.interpolate(corr[prev], corr[nxt], np.clip(alpha, 0, 1))
+        return Trajectory.from_se2(t, se2.compose(c, local))
+
+
+def _pick_topic(kinds: dict[str, str], wanted: str | None, kind: str, path: Path) -> str | None:
+    if wanted is not None:
+        if kinds.get(wanted) != kind:
+            raise InputError(str(path), f"topic {wanted!r} is not a {kind} topic")
+        return wanted
+    return next((n for n, k in kinds.items() if k == kind), None)
+
+
+def map_log(
+    path: str | Path,
+    out_dir: str | Path,
+    config: MapConfig | None = None,
+    progress: Progress | None = None,
+) -> MappingResult:
+    """Run SLAM on a log and write the products into ``out_dir``."""
+    cfg = config or MapConfig()
+    path, out = Path(path), Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    dump_config(cfg, out / "config.yaml")
+    wall0 = time.perf_counter()
+    warnings: list[str] = []
+    with open_log(path, echo=cfg.input.echo) as log:
+        infos = log.topics()
+        kinds = {t.name: t.kind for t in infos}
+        scan_topic = _pick_topic(kinds, cfg.input.scan_topic, "LaserScan", path)
+        if scan_topic is None:
+            raise InputError(str(path), "no LaserScan topic to map")
+        odom_topic = (
+            _pick_topic(kinds, cfg.input.odom_topic, "Odometry", path)
+            if cfg.input.use_odometry
+            else None
+        )
+        total = next(t.count for t in infos if t.name == scan_topic)
+        tf_topics = [n for n, k in kinds.items() if k == "TransformStamped"]
+        wanted = [scan_topic] + ([odom_topic] if odom_topic else []) + tf_topics
+        odom = OdometryBuffer() if odom_topic else None
+        session = SlamSession(cfg, odom)
+        tree = TransformTree(extrapolation=1.0, max_history=2000)
+        pending: deque[LaserScan] = deque()
+        sensor_poses: dict[str, F64] = {}
+        first_stamp: float | None = None
+        done = 0
+        bad_frames: set[str] = set()
+
+        def sensor_pose(frame: str, t: float) -> F64:
+            cached = sensor_poses.get(frame)
+            if cached is not None:
+                return cached
+            try:
+                pose = tree.lookup_2d(cfg.input.tracking_frame, frame, t)
+                sensor_poses[frame] = pose  # mounted sensors: static, look up once
+                return pose
+            except TransformError as e:
+                if frame not in bad_frames:
+                    bad_frames.add(frame)
+                    warnings.append(
+                        f"{path}: no transform {cfg.input.tracking_frame} → {frame!r} ({e}); "
+                        "using the identity"
+                    )
+                return np.zeros(3)
+
+        def process(scan: LaserScan) -> None:
+            nonlocal done, first_stamp
+            if first_stamp is None:
+                first_stamp = scan.stamp
+            data = scan_to_range_data(
+                scan,
+                sensor_pose(scan.frame_id, scan.stamp),
+                cfg.range.min_range,
+                cfg.range.max_range,
+                cfg.range.missing_data_ray_length,
+            )
+            session.add(data)
+            done += 1
+            if progress is not None:
+                progress(done, total, scan.stamp - first_stamp)
+
+        for topic, msg in log.messages(wanted):
+            if isinstance(msg, TransformStamped):
+                tree.add(msg)
+            elif isinstance(msg, Odometry) and odom is not None:
+                odom.add(msg.stamp, msg.pose2d)
+                while pending and odom.last_time >= pending[0].stamp:
+                    process(pending.popleft())
+            elif isinstance(msg, LaserScan) and topic == scan_topic:
+                if not np.isfinite(msg.stamp):
+                    log.report.skip("scan with a non-finite stamp")
+                    continue
+                if odom is None:
+                    process(msg)
+                    continue
+                pending.append(msg)
+                while pending and msg.stamp - pending[0].stamp > cfg.input.odometry_wait_seconds:
+                    process(pending.popleft())
+        while pending:
+            process(pending.popleft())
+        read_report = log.report
+        log_span = (
+            session.scan_stamps[-1] - session.scan_stamps[0]
+            if len(session.scan_stamps) > 1
+            else 0.0
+        )
+    if not session.scan_stamps:
+        raise InputError(str(path), f"no usable scans on {scan_topic}")
+    t_final = time.perf_counter()
+    session.finish()
+    final_seconds = time.perf_counter() - t_final
+    traj = session.trajectory()
+    write_tum(out / "trajectory.tum", traj)
+    g = session.graph
+    node_poses = np.array([n.global_pose for n in g.nodes]).reshape(-1, 3)
+    grid = render_grid(
+        node_poses,
+        session.node_scans,
+        cfg.output.resolution,
+        cfg.local_slam.submaps.range_data_inserter,
+    )
+    occ = OccupancyMap(
+        grid.probabilities(unknown=np.nan),
+        grid.resolution,
+        (float(grid.origin[0]), float(grid.origin[1]), 0.0),
+    )
+    write_map(occ, out / "map.yaml")
+    if cfg.output.write_png:
+        write_png(occ, out / "map.png")
+    wall = time.perf_counter() - wall0
+    report: dict[str, object] = {
+        "input": str(path),
+        "scan_topic": scan_topic,
+        "odom_topic": odom_topic,
+        "scans_read": read_report.read.get(scan_topic, 0),
+        "scans_used": len(session.scan_stamps),
+        "nodes": len(g.nodes),
+        "submaps": len(g.submaps),
+        "constraints": len(g.constraints),
+        "loop_closure_constraints": g.num_loop_closures,
+        "loop_closure_searches": g.builder.searched,
+        "optimizations": len(g.optimization_seconds),
+        "optimization_seconds_total": float(sum(g.optimization_seconds)),
+        "final_optimization_seconds": final_seconds,
+        "log_seconds": log_span,
+        "wall_seconds": wall,
+        "real_time_factor": log_span / wall if wall > 0 else None,
+        "messages_skipped": dict(read_report.skipped),
+        "problems": read_report.problems[:20],
+        "warnings": warnings,
+        "odometry_samples_rejected": odom.rejected if odom is not None else 0,
+    }
+    (out / "report.json").write_text(json.dumps(report, indent=2))
+    return MappingResult(traj, report, out / "map.yaml", warnings)

@@ -1,0 +1,42 @@
+"""The configuration of a mapping run (``surveyor map``): one YAML file, every key overridable."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from surveyor.core.messages import EchoMode
+from surveyor.mapping.local_trajectory_builder import LocalSlamOptions
+from surveyor.mapping.pose_graph.pose_graph_2d import PoseGraphOptions
+
+
+class InputOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    scan_topic: str | None = None  # default: the first LaserScan topic
+    odom_topic: str | None = None  # default: the first Odometry topic
+    use_odometry: bool = True
+    tracking_frame: str = "base_link"
+    echo: EchoMode = EchoMode.FIRST
+    # Scans wait this long (log time) for odometry covering their stamp before going on without.
+    odometry_wait_seconds: float = 1.0
+
+
+class RangeOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    min_range: float = 0.0
+    max_range: float = 30.0
+    missing_data_ray_length: float = 5.0
+
+
+class OutputOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    resolution: float = 0.05
+    write_png: bool = True
+
+
+class MapConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    input: InputOptions = Field(default_factory=InputOptions)
+    range: RangeOptions = Field(default_factory=RangeOptions)
+    local_slam: LocalSlamOptions = Field(default_factory=LocalSlamOptions)
+    pose_graph: PoseGraphOptions = Field(default_factory=PoseGraphOptions)
+    output: OutputOptions = Field(default_factory=OutputOptions)

@@ -1,0 +1,257 @@
+"""Global SLAM: nodes (scans) and submaps in one pose graph, loop closure, and SPA.
+
+Frames: each node has a *local* pose (from local SLAM) and a *global* pose (optimized).
+A submap's pose is the frame of its grid: ``(x, y, 0)`` in the local frame, and its global pose
+after optimization. Constraints say where a node sits in a submap's frame:
+intra-submap ones from local SLAM (the submaps the scan was inserted into), inter-submap ones
+from loop closure. Consecutive nodes are also tied by their local-SLAM motion and, when present,
+by odometry (Cartographer's optimization problem).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field
+
+from surveyor.core import se2
+from surveyor.mapping.pose_graph.constraint_builder import (
+    ConstraintBuilder,
+    ConstraintBuilderOptions,
+)
+from surveyor.mapping.pose_graph.spa_solver import PoseGraph2D, SolverOptions, solve
+from surveyor.mapping.submaps import Submap
+
+F64 = NDArray[np.float64]
+
+
+class PoseGraphOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    optimize_every_n_nodes: int = 90
+    constraint_builder: ConstraintBuilderOptions = Field(default_factory=ConstraintBuilderOptions)
+    matcher_translation_weight: float = 5e2
+    matcher_rotation_weight: float = 1.6e3
+    local_slam_pose_translation_weight: float = 1e5
+    local_slam_pose_rotation_weight: float = 1e5
+    odometry_translation_weight: float = 1e5
+    odometry_rotation_weight: float = 1e5
+    huber_scale: float = 1e1
+    solver: SolverOptions = Field(default_factory=SolverOptions)
+    final_solver: SolverOptions = Field(default_factory=lambda: SolverOptions(max_iterations=200))
+
+
+@dataclass(slots=True)
+class Node:
+    stamp: float
+    local_pose: F64
+    global_pose: F64
+    points: F64  # filtered returns (tracking frame), for loop closure
+    odometry: F64 | None  # odometry pose at the node's time, if any
+
+
+@dataclass(slots=True)
+class SubmapEntry:
+    submap: Submap
+    global_pose: F64
+    node_ids: list[int] = field(default_factory=list)
+
+
+@dataclass(slots=True)
+class Constraint:
+    submap_id: int
+    node_id: int
+    relative: F64  # node in the submap frame
+    translation_weight: float
+    rotation_weight: float
+    loop_closure: bool
+    score: float = float("nan")
+
+
+class PoseGraph:
+    def __init__(self, options: PoseGraphOptions) -> None:
+        self.options = options
+        self.nodes: list[Node] = []
+        self.submaps: list[SubmapEntry] = []
+        self._submap_ids: dict[int, int] = {}  # id(Submap) → index
+        self.constraints: list[Constraint] = []
+        self.builder = ConstraintBuilder(options.constraint_builder)
+        self.optimization_seconds: list[float] = []
+        self._nodes_since_optimization = 0
+        self._finished_checked: set[int] = set()
+
+    # --- frames -----------------------------------------------------------------------------
+    def local_to_global(self) -> F64:
+        """Transform mapping the local SLAM frame into the global one (from the newest node)."""
+        if not self.nodes:
+            return np.zeros(3)
+        n = self.nodes[-1]
+        return se2.compose(n.global_pose, se2.inverse(n.local_pose))
+
+    def _submap_index(self, submap: Submap) -> int:
+        key = id(submap)
+        idx = self._submap_ids.get(key)
+        if idx is None:
+            idx = len(self.submaps)
+            self._submap_ids[key] = idx
+            glob = se2.compose(self.local_to_global(), submap.local_pose)
+            self.submaps.append(SubmapEntry(submap, glob))
+        return idx
+
+    # --- building ---------------------------------------------------------------------------
+    def add_node(
+        self,
+        stamp: float,
+        local_pose: F64,
+        points: F64,
+        inserted_into: list[Submap],
+        odom: F64 | None,
+    ) -> int:
+        o = self.options
+        glob = se2.compose(self.local_to_global(), local_pose)
+        node_id = len(self.nodes)
+        submap_ids = [self._submap_index(s) for s in inserted_into]
+        self.nodes.append(Node(stamp, local_pose.copy(), glob, points, odom))
+        for sid in submap_ids:
+            entry = self.submaps[sid]
+            entry.node_ids.append(node_id)
+            rel = se2.between(entry.submap.local_pose, local_pose)
+            self.constraints.append(
+                Constraint(
+                    sid,
+                    node_id,
+                    rel,
+                    o.matcher_translation_weight,
+                    o.matcher_rotation_weight,
+                    False,
+                )
+            )
+        own = set(submap_ids)
+        # Loop closure: the new node against every finished submap it is not part of.
+        finished = [k for k, e in enumerate(self.submaps) if e.submap.finished and k not in own]
+        if finished:
+            sub_poses = np.array([self.submaps[k].global_pose for k in finished])
+            for k in self._near(sub_poses, glob[None, :]):
+                self._try_constraint(finished[k], node_id)
+        # A submap that just finished: search all older nodes against it.
+        for sid in submap_ids:
+            entry = self.submaps[sid]
+            if entry.submap.finished and sid not in self._finished_checked:
+                self._finished_checked.add(sid)
+                members = set(entry.node_ids)
+                others = np.array([n for n in range(node_id + 1) if n not in members], dtype=int)
+                if len(others) == 0:
+                    continue
+                node_poses = np.array([self.nodes[n].global_pose for n in others])
+                for k in self._near(entry.global_pose[None, :], node_poses):
+                    self._try_constraint(sid, int(others[k]))
+        self._nodes_since_optimization += 1
+        if (
+            o.optimize_every_n_nodes > 0
+            and self._nodes_since_optimization >= o.optimize_every_n_nodes
+        ):
+            self.optimize()
+        return node_id
+
+    def _near(self, submap_poses: F64, node_poses: F64) -> NDArray[np.intp]:
+        """Indices (into whichever side is a batch) of pairs within the constraint distance."""
+        d = np.linalg.norm(node_poses[:, :2] - submap_poses[:, :2], axis=1)
+        return np.flatnonzero(d <= self.options.constraint_builder.max_constraint_distance)
+
+    def _try_constraint(self, sid: int, nid: int) -> None:
+        if not self.builder.sample(sid):
+            return
+        entry = self.submaps[sid]
+        node = self.nodes[nid]
+        guess = se2.between(entry.global_pose, node.global_pose)
+        m = self.builder.match(sid, entry.submap, node.points, guess)
+        if m is None:
+            return
+        cb = self.options.constraint_builder
+        self.constraints.append(
+            Constraint(
+                sid,
+                nid,
+                m.relative,
+                cb.loop_closure_translation_weight,
+                cb.loop_closure_rotation_weight,
+                True,
+                m.score,
+            )
+        )
+
+    # --- optimization -----------------------------------------------------------------------
+    def _problem(self) -> tuple[PoseGraph2D, int]:
+        o = self.options
+        n_sub = len(self.submaps)
+        poses = np.vstack(
+            [np.array([s.global_pose for s in self.submaps]).reshape(-1, 3)]
+            + [np.array([n.global_pose for n in self.nodes]).reshape(-1, 3)]
+        )
+        c = self.constraints
+        i = [x.submap_id for x in c]
+        j = [n_sub + x.node_id for x in c]
+        z = [x.relative for x in c]
+        tw = [x.translation_weight for x in c]
+        rw = [x.rotation_weight for x in c]
+        hub = [o.huber_scale if x.loop_closure else 0.0 for x in c]
+        # Consecutive nodes: local SLAM motion and odometry motion.
+        m = len(self.nodes) - 1
+        parts_i = [np.asarray(i, dtype=np.int64)]
+        parts_j = [np.asarray(j, dtype=np.int64)]
+        parts_z = [np.asarray(z, dtype=np.float64).reshape(-1, 3)]
+        parts_tw, parts_rw = [np.asarray(tw)], [np.asarray(rw)]
+        parts_h = [np.asarray(hub)]
+        if m > 0:
+            local = np.array([n.local_pose for n in self.nodes])
+            seq = np.arange(m, dtype=np.int64) + n_sub
+            parts_i.append(seq)
+            parts_j.append(seq + 1)
+            parts_z.append(se2.between(local[:-1], local[1:]))
+            parts_tw.append(np.full(m, o.local_slam_pose_translation_weight))
+            parts_rw.append(np.full(m, o.local_slam_pose_rotation_weight))
+            parts_h.append(np.zeros(m))
+            has = np.array([n.odometry is not None for n in self.nodes])
+            both = np.flatnonzero(has[:-1] & has[1:])
+            if len(both):
+                odo = np.array(
+                    [n.odometry if n.odometry is not None else np.zeros(3) for n in self.nodes]
+                )
+                parts_i.append(seq[both])
+                parts_j.append(seq[both] + 1)
+                parts_z.append(se2.between(odo[both], odo[both + 1]))
+                parts_tw.append(np.full(len(both), o.odometry_translation_weight))
+                parts_rw.append(np.full(len(both), o.odometry_rotation_weight))
+                parts_h.append(np.zeros(len(both)))
+        fixed = np.zeros(len(poses), dtype=bool)
+        if n_sub:
+            fixed[0] = True
+        g = PoseGraph2D(
+            poses,
+            np.concatenate(parts_i),
+            np.concatenate(parts_j),
+            np.concatenate(parts_z),
+            PoseGraph2D.diagonal_sqrt_info(np.concatenate(parts_tw), np.concatenate(parts_rw)),
+            np.concatenate(parts_h),
+            fixed,
+        )
+        return g, n_sub
+
+    def optimize(self, final: bool = False) -> None:
+        self._nodes_since_optimization = 0
+        if not self.constraints:
+            return
+        t0 = time.perf_counter()
+        g, n_sub = self._problem()
+        solve(g, self.options.final_solver if final else self.options.solver)
+        for k, s in enumerate(self.submaps):
+            s.global_pose = g.poses[k].copy()
+        for k, n in enumerate(self.nodes):
+            n.global_pose = g.poses[n_sub + k].copy()
+        self.optimization_seconds.append(time.perf_counter() - t0)
+
+    @property
+    def num_loop_closures(self) -> int:
+        return sum(1 for c in self.constraints if c.loop_closure)
