@@ -103,7 +103,7 @@ class RangeDataInserter:
             h = np.ascontiguousarray(h[np.isfinite(h).all(axis=1)])
             m = np.ascontiguousarray(m[np.isfinite(m).all(axis=1)])
             allp = allp[good]
-        # Half a cell of margin so points exactly on the far edge stay inside.
+        # A cell of margin so points exactly on the far edge stay inside.
         margin = grid.resolution
         grid.grow_to_include(allp.min(axis=0) - margin, allp.max(axis=0) + margin)
         return int(

@@ -8,8 +8,12 @@ where ``M`` is the Catmull-Rom bicubic interpolation of the cell probabilities s
 centres (unknown and off-grid cells count as MIN_PROBABILITY) — the residual layout of
 Cartographer's ``CeresScanMatcher2D`` (occupied-space, translation-delta and rotation-delta
 costs, with the occupied-space residuals scaled by 1/√N). The Jacobians are analytic (bicubic
-derivative), and the whole solve is one numba kernel: a scan of a few hundred points costs a few
-hundred microseconds.
+derivative), and the whole solve is one numba kernel: a 360-point scan takes about 0.1 ms.
+
+With Cartographer's weights the priors are strong: started 5 cm / 1° off with the prior at the
+start, the result stays about half-way (see benchmarks/bench_scan_matching.py). Cartographer
+pulls the translation toward the motion *prediction* and the rotation toward the correlative
+result; pass ``prior_pose`` accordingly.
 """
 
 from __future__ import annotations
