@@ -16,13 +16,13 @@ import datetime as dt
 import importlib.metadata
 import os
 import platform
-import re
 import sys
 import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 
+from results_file import RESULTS, write_section
 from rosbags.highlevel import AnyReader
 
 from surveyor.io.log_info import inspect_log
@@ -38,7 +38,6 @@ LOGS = [
     "trajectories/nav2_turtlebot.mcap",
 ]
 SECTION = "## Reading throughput (bench-info)"
-RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
 
 
 def best_of(n: int, fn: Callable[[], int]) -> tuple[float, int]:
@@ -84,17 +83,6 @@ def bench_index_free(path: Path, repeat: int) -> tuple[str, int, float, float] |
     name = f"{path.name}, index removed (scan)"
     print(f"{name:36s} {n:8d} {'':5s} {'':6s} {t_read:7.2f} {n / t_read:8.0f} {t_info:7.2f}")
     return name, n, t_read, t_info
-
-
-def replace_section(text: str, body: str) -> str:
-    """``text`` with our section (heading to the next ``## `` heading) replaced or appended."""
-    block = f"{SECTION}\n\n{body.rstrip()}\n"
-    pattern = re.compile(rf"^{re.escape(SECTION)}\n.*?(?=^## |\Z)", re.S | re.M)
-    if pattern.search(text):
-        return pattern.sub(lambda _m: block + "\n", text, count=1).rstrip() + "\n"
-    if not text.strip():
-        text = "# Benchmark results\n\nMeasured on this machine by the scripts in `benchmarks/`.\n"
-    return text.rstrip() + "\n\n" + block
 
 
 def main() -> None:
@@ -175,8 +163,7 @@ def main() -> None:
             f"| {name} | {n} | {t_read:.2f} | {n / t_read:,.0f} | {t_info:.2f} | "
             f"{n / t_info:,.0f} |",
         ]
-    old = RESULTS.read_text() if RESULTS.exists() else ""
-    RESULTS.write_text(replace_section(old, "\n".join(lines)))
+    write_section(SECTION, "\n".join(lines))
     print(f"updated {RESULTS}")
 
 

@@ -28,6 +28,15 @@ def main() -> int:
     try:
         _surveyor("sim", args.world, "-o", str(out), "--seed", args.seed)
         _surveyor("info", str(out / "sim.mcap"))
+        _surveyor("map", str(out / "sim.mcap"), "-o", str(out / "map"))
+        _surveyor(
+            "eval",
+            "ate",
+            str(out / "map" / "trajectory.tum"),
+            str(out / "ground_truth.tum"),
+            "--align",
+            "se2",
+        )
         _surveyor(
             "trajectory", str(out / "sim.mcap"), "--topic", "/odom", "-o", str(out / "odom.tum")
         )
@@ -38,8 +47,11 @@ def main() -> int:
         print(f"demo step failed with exit code {e.returncode}", file=sys.stderr)
         return 1
     print(
-        f"\nResults in {out.resolve()}: sim.mcap (open it in Foxglove), ground_truth.tum, "
-        "odom.tum (wheel odometry; its ATE above is the drift SLAM has to remove)."
+        f"\nResults in {out.resolve()}:\n"
+        "  map/map.png, map/map.pgm + map/map.yaml  the occupancy grid (map_server format)\n"
+        "  map/trajectory.tum   the SLAM trajectory (first ATE above)\n"
+        "  odom.tum             wheel odometry alone (second ATE: the drift SLAM removed)\n"
+        "  sim.mcap             the simulated log (open it in Foxglove), ground_truth.tum"
     )
     return 0
 

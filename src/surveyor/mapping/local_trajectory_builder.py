@@ -86,7 +86,10 @@ class LocalTrajectoryBuilder:
             if o.use_online_correlative_scan_matching:
                 res = self.correlative.match(submap.grid, pts, predicted)
                 initial, score = res.pose, res.score
-            pose = self.least_squares.match(submap.grid, pts, initial, prior_pose=initial).pose
+            # As Cartographer: translation pulled toward the prediction, rotation toward the
+            # correlative result (the correlative search is only good to about one cell).
+            prior = np.array([predicted[0], predicted[1], initial[2]])
+            pose = self.least_squares.match(submap.grid, pts, initial, prior_pose=prior).pose
         self.extrapolator.add_pose(data.stamp, pose)
         self.num_scans += 1
         inserted: list[Submap] = []

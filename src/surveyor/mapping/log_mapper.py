@@ -73,17 +73,7 @@ class SlamSession:
 
     def finish(self) -> None:
         g = self.graph
-        # Submaps still active are matched against like finished ones in the final pass.
-        for entry in g.submaps:
-            if not entry.submap.finished:
-                entry.submap.finish()
-        for sid in range(len(g.submaps)):
-            if sid not in g._finished_checked:
-                g._finished_checked.add(sid)
-                members = set(g.submaps[sid].node_ids)
-                for nid in range(len(g.nodes)):
-                    if nid not in members:
-                        g._try_constraint(sid, nid)
+        g.search_unchecked_submaps()
         g.optimize(final=True)
 
     def trajectory(self) -> Trajectory:

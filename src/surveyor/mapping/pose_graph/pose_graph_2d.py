@@ -24,6 +24,7 @@ from surveyor.mapping.pose_graph.constraint_builder import (
 )
 from surveyor.mapping.pose_graph.spa_solver import PoseGraph2D, SolverOptions, solve
 from surveyor.mapping.submaps import Submap
+from surveyor.sensors.point_filters import AdaptiveVoxelFilterOptions, adaptive_voxel_filter
 
 F64 = NDArray[np.float64]
 
@@ -31,6 +32,11 @@ F64 = NDArray[np.float64]
 class PoseGraphOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
     optimize_every_n_nodes: int = 90
+    # Candidate selection (ours; Cartographer tries every submap in range through its sampler,
+    # which on a 30 m building means ~80 searches per node): the nearest few submaps per new
+    # node, and an evenly spread subset of old nodes per newly finished submap.
+    max_submaps_per_node: int = 3
+    max_old_nodes_per_submap: int = 60
     constraint_builder: ConstraintBuilderOptions = Field(default_factory=ConstraintBuilderOptions)
     matcher_translation_weight: float = 5e2
     matcher_rotation_weight: float = 1.6e3
@@ -39,6 +45,11 @@ class PoseGraphOptions(BaseModel):
     odometry_translation_weight: float = 1e5
     odometry_rotation_weight: float = 1e5
     huber_scale: float = 1e1
+    loop_closure_filter: AdaptiveVoxelFilterOptions = Field(
+        default_factory=lambda: AdaptiveVoxelFilterOptions(
+            max_length=0.9, min_num_points=100, max_range=50.0
+        )
+    )
     solver: SolverOptions = Field(default_factory=SolverOptions)
     final_solver: SolverOptions = Field(default_factory=lambda: SolverOptions(max_iterations=200))
 
@@ -48,7 +59,7 @@ class Node:
     stamp: float
     local_pose: F64
     global_pose: F64
-    points: F64  # filtered returns (tracking frame), for loop closure
+    loop_points: F64  # returns thinned for loop-closure search (tracking frame)
     odometry: F64 | None  # odometry pose at the node's time, if any
 
 
@@ -113,7 +124,15 @@ class PoseGraph:
         glob = se2.compose(self.local_to_global(), local_pose)
         node_id = len(self.nodes)
         submap_ids = [self._submap_index(s) for s in inserted_into]
-        self.nodes.append(Node(stamp, local_pose.copy(), glob, points, odom))
+        self.nodes.append(
+            Node(
+                stamp,
+                local_pose.copy(),
+                glob,
+                adaptive_voxel_filter(points, o.loop_closure_filter),
+                odom,
+            )
+        )
         for sid in submap_ids:
             entry = self.submaps[sid]
             entry.node_ids.append(node_id)
@@ -133,20 +152,14 @@ class PoseGraph:
         finished = [k for k, e in enumerate(self.submaps) if e.submap.finished and k not in own]
         if finished:
             sub_poses = np.array([self.submaps[k].global_pose for k in finished])
-            for k in self._near(sub_poses, glob[None, :]):
+            near = self._near(sub_poses, glob[None, :])
+            d = np.linalg.norm(sub_poses[near, :2] - glob[:2], axis=1)
+            for k in near[np.argsort(d)][: o.max_submaps_per_node]:
                 self._try_constraint(finished[k], node_id)
-        # A submap that just finished: search all older nodes against it.
+        # A submap that just finished: search older nodes against it.
         for sid in submap_ids:
-            entry = self.submaps[sid]
-            if entry.submap.finished and sid not in self._finished_checked:
-                self._finished_checked.add(sid)
-                members = set(entry.node_ids)
-                others = np.array([n for n in range(node_id + 1) if n not in members], dtype=int)
-                if len(others) == 0:
-                    continue
-                node_poses = np.array([self.nodes[n].global_pose for n in others])
-                for k in self._near(entry.global_pose[None, :], node_poses):
-                    self._try_constraint(sid, int(others[k]))
+            if self.submaps[sid].submap.finished:
+                self._search_old_nodes(sid)
         self._nodes_since_optimization += 1
         if (
             o.optimize_every_n_nodes > 0
@@ -155,18 +168,44 @@ class PoseGraph:
             self.optimize()
         return node_id
 
+    def _search_old_nodes(self, sid: int) -> None:
+        """Once per finished submap: an evenly spread subset of the nodes near it."""
+        if sid in self._finished_checked:
+            return
+        self._finished_checked.add(sid)
+        entry = self.submaps[sid]
+        members = np.zeros(len(self.nodes), dtype=bool)
+        members[entry.node_ids] = True
+        others = np.flatnonzero(~members)
+        if len(others) == 0:
+            return
+        node_poses = np.array([self.nodes[n].global_pose for n in others])
+        near = self._near(entry.global_pose[None, :], node_poses)
+        cap = self.options.max_old_nodes_per_submap
+        if len(near) > cap:
+            near = near[np.unique(np.round(np.linspace(0, len(near) - 1, cap)).astype(int))]
+        for k in near:
+            self._try_constraint(sid, int(others[k]), sampled=False)
+
+    def search_unchecked_submaps(self) -> None:
+        """Final pass: finish the active submaps and search them like finished ones."""
+        for entry in self.submaps:
+            entry.submap.finish()
+        for sid in range(len(self.submaps)):
+            self._search_old_nodes(sid)
+
     def _near(self, submap_poses: F64, node_poses: F64) -> NDArray[np.intp]:
         """Indices (into whichever side is a batch) of pairs within the constraint distance."""
         d = np.linalg.norm(node_poses[:, :2] - submap_poses[:, :2], axis=1)
         return np.flatnonzero(d <= self.options.constraint_builder.max_constraint_distance)
 
-    def _try_constraint(self, sid: int, nid: int) -> None:
-        if not self.builder.sample(sid):
+    def _try_constraint(self, sid: int, nid: int, sampled: bool = True) -> None:
+        if sampled and not self.builder.sample(sid):
             return
         entry = self.submaps[sid]
         node = self.nodes[nid]
         guess = se2.between(entry.global_pose, node.global_pose)
-        m = self.builder.match(sid, entry.submap, node.points, guess)
+        m = self.builder.match(sid, entry.submap, node.loop_points, guess)
         if m is None:
             return
         cb = self.options.constraint_builder
