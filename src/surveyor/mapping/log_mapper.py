@@ -30,6 +30,7 @@ from surveyor.mapping.pose_graph.pose_graph_2d import PoseGraph
 from surveyor.odometry.odometry_buffer import OdometryBuffer
 from surveyor.odometry.pose_extrapolator import PoseExtrapolator
 from surveyor.sensors.scan_points import RangeData, scan_to_range_data
+from surveyor.sensors.stamp_quality import burst_fraction
 
 F64 = NDArray[np.float64]
 Progress = Callable[[int, int, float], None]  # scans done, scans total, log seconds done
@@ -46,9 +47,12 @@ class MappingResult:
 class SlamSession:
     """Local + global SLAM over a stream of range data (no I/O)."""
 
-    def __init__(self, config: MapConfig, odometry: OdometryBuffer | None) -> None:
+    def __init__(
+        self, config: MapConfig, odometry: OdometryBuffer | None, odometry_constraints: bool = True
+    ) -> None:
         self.config = config
         self.odometry = odometry
+        self.odometry_constraints = odometry_constraints
         self.local = LocalTrajectoryBuilder(config.local_slam, PoseExtrapolator(odometry))
         self.graph = PoseGraph(config.pose_graph)
         self.scan_stamps: list[float] = []
@@ -62,8 +66,8 @@ class SlamSession:
         self.scan_local.append(res.local_pose)
         if res.inserted_into:
             odom = None
-            if self.odometry is not None and self.odometry.covers(res.stamp, tolerance=0.5):
-                odom = self.odometry.at(res.stamp)
+            if self.odometry_constraints:
+                odom = self.local.extrapolator.odometry_at(res.stamp)
             self.graph.add_node(
                 res.stamp, res.local_pose, res.matched_points, res.inserted_into, odom
             )
@@ -132,7 +136,18 @@ def map_log(
         tf_topics = [n for n, k in kinds.items() if k == "TransformStamped"]
         wanted = [scan_topic] + ([odom_topic] if odom_topic else []) + tf_topics
         odom = OdometryBuffer() if odom_topic else None
-        session = SlamSession(cfg, odom)
+        use_odometry_constraints = cfg.input.odometry_constraints == "on"
+        if odom_topic and cfg.input.odometry_constraints == "auto":
+            stamps = [m.stamp for _, m in log.messages([scan_topic])]
+            bursts = burst_fraction(stamps)
+            use_odometry_constraints = bursts <= cfg.input.burst_threshold
+            if not use_odometry_constraints:
+                warnings.append(
+                    f"{path}: {bursts:.0%} of the scan stamps on {scan_topic} come in bursts "
+                    "(delivery-time stamps): odometry predicts scan poses but is left out of "
+                    "the pose graph"
+                )
+        session = SlamSession(cfg, odom, use_odometry_constraints)
         tree = TransformTree(extrapolation=1.0, max_history=2000)
         pending: deque[LaserScan] = deque()
         sensor_poses: dict[str, F64] = {}
@@ -173,6 +188,7 @@ def map_log(
             if progress is not None:
                 progress(done, total, scan.stamp - first_stamp)
 
+        scans_read = 0
         for topic, msg in log.messages(wanted):
             if isinstance(msg, TransformStamped):
                 tree.add(msg)
@@ -181,6 +197,7 @@ def map_log(
                 while pending and odom.last_time >= pending[0].stamp:
                     process(pending.popleft())
             elif isinstance(msg, LaserScan) and topic == scan_topic:
+                scans_read += 1
                 if not np.isfinite(msg.stamp):
                     log.report.skip("scan with a non-finite stamp")
                     continue
@@ -226,7 +243,7 @@ def map_log(
         "input": str(path),
         "scan_topic": scan_topic,
         "odom_topic": odom_topic,
-        "scans_read": read_report.read.get(scan_topic, 0),
+        "scans_read": scans_read,
         "scans_used": len(session.scan_stamps),
         "nodes": len(g.nodes),
         "submaps": len(g.submaps),
@@ -243,6 +260,7 @@ def map_log(
         "problems": read_report.problems[:20],
         "warnings": warnings,
         "odometry_samples_rejected": odom.rejected if odom is not None else 0,
+        "odometry_constraints": use_odometry_constraints if odom_topic else None,
     }
     (out / "report.json").write_text(json.dumps(report, indent=2))
     return MappingResult(traj, report, out / "map.yaml", warnings)

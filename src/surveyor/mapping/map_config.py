@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field
 
 from surveyor.core.messages import EchoMode
@@ -18,6 +20,12 @@ class InputOptions(BaseModel):
     echo: EchoMode = EchoMode.FIRST
     # Scans wait this long (log time) for odometry covering their stamp before going on without.
     odometry_wait_seconds: float = 1.0
+    # Odometry constraints between consecutive nodes in the pose graph. "auto" leaves them out
+    # when more than burst_threshold of the scan stamps come in bursts (delivery-time stamps):
+    # odometry interpolated at such stamps is still a usable prediction for the scan matcher,
+    # but as a 1e5-weight constraint it bends the map (intel: 5.4 m → 0.031 m error).
+    odometry_constraints: Literal["auto", "on", "off"] = "auto"
+    burst_threshold: float = 0.1
 
 
 class RangeOptions(BaseModel):

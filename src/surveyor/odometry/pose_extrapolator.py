@@ -18,7 +18,7 @@ F64 = NDArray[np.float64]
 
 
 class PoseExtrapolator:
-    def __init__(self, odometry: OdometryBuffer | None = None, damping: float = 0.5) -> None:
+    def __init__(self, odometry: OdometryBuffer | None = None, damping: float = 1.0) -> None:
         self.odometry = odometry
         self.damping = damping  # fraction of the last motion assumed to continue without odom
         self._last_time: float | None = None
@@ -33,13 +33,19 @@ class PoseExtrapolator:
     def uses_odometry_at(self, t: float) -> bool:
         return self.odometry is not None and self.odometry.covers(t, tolerance=0.5)
 
+    def odometry_at(self, t: float) -> F64 | None:
+        """The odometry pose interpolated at ``t``, when odometry covers it."""
+        if self.uses_odometry_at(t):
+            assert self.odometry is not None
+            return self.odometry.at(t)
+        return None
+
     def predict(self, t: float) -> F64:
         if self._last_pose is None:
             return np.zeros(3)
-        if self._last_odom is not None and self.uses_odometry_at(t):
-            assert self.odometry is not None
-            delta = se2.between(self._last_odom, self.odometry.at(t))
-            return se2.compose(self._last_pose, delta)
+        now = self.odometry_at(t)
+        if self._last_odom is not None and now is not None:
+            return se2.compose(self._last_pose, se2.between(self._last_odom, now))
         return se2.compose(self._last_pose, self.damping * self._last_delta)
 
     def add_pose(self, t: float, pose: F64) -> None:
@@ -47,4 +53,4 @@ class PoseExtrapolator:
             self._last_delta = se2.between(self._last_pose, pose)
         self._last_time = t
         self._last_pose = np.asarray(pose, dtype=np.float64).copy()
-        self._last_odom = self.odometry.at(t) if self.uses_odometry_at(t) else None
+        self._last_odom = self.odometry_at(t)

@@ -37,6 +37,13 @@ class PoseGraphOptions(BaseModel):
     # node, and an evenly spread subset of old nodes per newly finished submap.
     max_submaps_per_node: int = 3
     max_old_nodes_per_submap: int = 60
+    # Loop-closure verification: matches are kept only when this many candidates against the
+    # same submap agree on the correction (1 = accept every match above min_score), unless the
+    # score alone is at least loop_closure_sure_score.
+    loop_closure_min_agreeing: int = 3
+    loop_closure_agreement_translation: float = 0.3
+    loop_closure_agreement_rotation: float = float(np.radians(3.0))
+    loop_closure_sure_score: float = 0.8
     constraint_builder: ConstraintBuilderOptions = Field(default_factory=ConstraintBuilderOptions)
     matcher_translation_weight: float = 5e2
     matcher_rotation_weight: float = 1.6e3
@@ -92,6 +99,7 @@ class PoseGraph:
         self.optimization_seconds: list[float] = []
         self._nodes_since_optimization = 0
         self._finished_checked: set[int] = set()
+        self._pending: dict[int, list[tuple[Constraint, F64]]] = {}
 
     # --- frames -----------------------------------------------------------------------------
     def local_to_global(self) -> F64:
@@ -209,17 +217,45 @@ class PoseGraph:
         if m is None:
             return
         cb = self.options.constraint_builder
-        self.constraints.append(
-            Constraint(
-                sid,
-                nid,
-                m.relative,
-                cb.loop_closure_translation_weight,
-                cb.loop_closure_rotation_weight,
-                True,
-                m.score,
-            )
+        c = Constraint(
+            sid,
+            nid,
+            m.relative,
+            cb.loop_closure_translation_weight,
+            cb.loop_closure_rotation_weight,
+            True,
+            m.score,
         )
+        if (
+            self.options.loop_closure_min_agreeing <= 1
+            or m.score >= self.options.loop_closure_sure_score
+        ):
+            self.constraints.append(c)
+            return
+        self._verify(c, se2.between(node.global_pose, se2.compose(entry.global_pose, m.relative)))
+
+    def _verify(self, c: Constraint, correction: F64) -> None:
+        """Accept loop closures only in agreeing groups (ours, like SLAM Toolbox's chains).
+
+        ``correction`` is how far the match says the node's estimate is off. A wrong match in a
+        look-alike place gives a random correction within the search window; true matches of
+        nearby nodes against the same submap agree on it. Candidates wait until
+        ``loop_closure_min_agreeing`` of them agree within the tolerances.
+        """
+        o = self.options
+        pending = self._pending.setdefault(c.submap_id, [])
+        agree = [
+            k
+            for k, (other, corr) in enumerate(pending)
+            if np.hypot(*(corr[:2] - correction[:2])) <= o.loop_closure_agreement_translation
+            and abs(se2.wrap_angle(corr[2] - correction[2])) <= o.loop_closure_agreement_rotation
+        ]
+        if len(agree) + 1 >= o.loop_closure_min_agreeing:
+            for k in sorted(agree, reverse=True):
+                self.constraints.append(pending.pop(k)[0])
+            self.constraints.append(c)
+            return
+        pending.append((c, correction))
 
     # --- optimization -----------------------------------------------------------------------
     def _problem(self) -> tuple[PoseGraph2D, int]:
@@ -254,7 +290,8 @@ class PoseGraph:
             parts_h.append(np.zeros(m))
             has = np.array([n.odometry is not None for n in self.nodes])
             both = np.flatnonzero(has[:-1] & has[1:])
-            if len(both):
+            use_odometry = o.odometry_translation_weight > 0 or o.odometry_rotation_weight > 0
+            if len(both) and use_odometry:
                 odo = np.array(
                     [n.odometry if n.odometry is not None else np.zeros(3) for n in self.nodes]
                 )
