@@ -100,46 +100,34 @@ def _f32(a: Any) -> NDArray[np.float32]:
 # --- laser -------------------------------------------------------------------------------------
 
 
-def convert_laser_scan(m: Any) -> Converted:
-    h = m.header
-    inten = _f32(m.intensities) if len(m.intensities) else None
-    return (
-        LaserScan(
-            stamp=_sec(h.stamp),
-            frame_id=_frame(h.frame_id),
-            angle_min=float(m.angle_min),
-            angle_increment=float(m.angle_increment),
-            ranges=_f32(m.ranges),
-            range_min=float(m.range_min),
-            range_max=float(m.range_max),
-            intensities=inten,
-            time_increment=float(m.time_increment),
-            scan_time=float(m.scan_time),
-        ),
+def _laser_scan(m: Any, ranges: np.ndarray, inten: np.ndarray | None) -> LaserScan:
+    """A LaserScan from the fields LaserScan and MultiEchoLaserScan share."""
+    return LaserScan(
+        stamp=_sec(m.header.stamp),
+        frame_id=_frame(m.header.frame_id),
+        angle_min=float(m.angle_min),
+        angle_increment=float(m.angle_increment),
+        ranges=ranges,
+        range_min=float(m.range_min),
+        range_max=float(m.range_max),
+        intensities=inten,
+        time_increment=float(m.time_increment),
+        scan_time=float(m.scan_time),
     )
 
 
+def convert_laser_scan(m: Any) -> Converted:
+    inten = _f32(m.intensities) if len(m.intensities) else None
+    return (_laser_scan(m, _f32(m.ranges), inten),)
+
+
 def convert_multi_echo_scan(m: Any, echo: EchoMode) -> Converted:
-    h = m.header
     echo_ranges = [e.echoes for e in m.ranges]
     echo_inten = [e.echoes for e in m.intensities] if len(m.intensities) == len(m.ranges) else None
     ranges, inten = select_echo(echo_ranges, echo_inten, echo)
     if inten is not None and not len(inten):
         inten = None
-    return (
-        LaserScan(
-            stamp=_sec(h.stamp),
-            frame_id=_frame(h.frame_id),
-            angle_min=float(m.angle_min),
-            angle_increment=float(m.angle_increment),
-            ranges=ranges,
-            range_min=float(m.range_min),
-            range_max=float(m.range_max),
-            intensities=inten,
-            time_increment=float(m.time_increment),
-            scan_time=float(m.scan_time),
-        ),
-    )
+    return (_laser_scan(m, ranges, inten),)
 
 
 # --- point clouds ------------------------------------------------------------------------------

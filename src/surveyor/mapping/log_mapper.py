@@ -136,7 +136,7 @@ def map_log(
         tf_topics = [n for n, k in kinds.items() if k == "TransformStamped"]
         wanted = [scan_topic] + ([odom_topic] if odom_topic else []) + tf_topics
         odom = OdometryBuffer() if odom_topic else None
-        use_odometry_constraints = cfg.input.odometry_constraints == "on"
+        use_odometry_constraints = cfg.input.odometry_constraints is True
         if odom_topic and cfg.input.odometry_constraints == "auto":
             stamps = [m.stamp for _, m in log.messages([scan_topic])]
             bursts = burst_fraction(stamps)

@@ -24,7 +24,7 @@ class InputOptions(BaseModel):
     # when more than burst_threshold of the scan stamps come in bursts (delivery-time stamps):
     # odometry interpolated at such stamps is still a usable prediction for the scan matcher,
     # but as a 1e5-weight constraint it bends the map (intel: 5.4 m → 0.031 m error).
-    odometry_constraints: Literal["auto", "on", "off"] = "auto"
+    odometry_constraints: Literal["auto"] | bool = "auto"  # YAML reads on/off as booleans
     burst_threshold: float = 0.1
 
 
