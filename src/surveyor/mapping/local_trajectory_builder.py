@@ -44,12 +44,7 @@ class LocalSlamOptions(BaseModel):
     real_time_correlative: RealTimeCorrelativeOptions = Field(
         default_factory=RealTimeCorrelativeOptions
     )
-    # Measured on the Freiburg logs (benchmarks/RESULTS.md): Cartographer's 10/40 prior weights
-    # hold scans at poor odometry predictions (intel 0.031 m; fr079 lost), 1/1 lets them slide
-    # (intel 0.046 m); 3/10 gave intel 0.0226 m.
-    least_squares: LeastSquaresOptions = Field(
-        default_factory=lambda: LeastSquaresOptions(translation_weight=3.0, rotation_weight=10.0)
-    )
+    least_squares: LeastSquaresOptions = Field(default_factory=LeastSquaresOptions)
     motion_filter: MotionFilterOptions = Field(default_factory=MotionFilterOptions)
     submaps: SubmapsOptions = Field(default_factory=SubmapsOptions)
 

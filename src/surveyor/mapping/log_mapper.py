@@ -118,7 +118,6 @@ def map_log(
     cfg = config or MapConfig()
     path, out = Path(path), Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    dump_config(cfg, out / "config.yaml")
     wall0 = time.perf_counter()
     warnings: list[str] = []
     with open_log(path, echo=cfg.input.echo) as log:
@@ -136,17 +135,30 @@ def map_log(
         tf_topics = [n for n, k in kinds.items() if k == "TransformStamped"]
         wanted = [scan_topic] + ([odom_topic] if odom_topic else []) + tf_topics
         odom = OdometryBuffer() if odom_topic else None
-        use_odometry_constraints = cfg.input.odometry_constraints is True
-        if odom_topic and cfg.input.odometry_constraints == "auto":
-            stamps = [m.stamp for _, m in log.messages([scan_topic])]
-            bursts = burst_fraction(stamps)
-            use_odometry_constraints = bursts <= cfg.input.burst_threshold
-            if not use_odometry_constraints:
-                warnings.append(
-                    f"{path}: {bursts:.0%} of the scan stamps on {scan_topic} come in bursts "
-                    "(delivery-time stamps): odometry predicts scan poses but is left out of "
-                    "the pose graph"
-                )
+        bursts = 0.0
+        if odom_topic:
+            bursts = burst_fraction([m.stamp for _, m in log.messages([scan_topic])])
+        bursty = bursts > cfg.input.burst_threshold
+        use_odometry_constraints = (
+            not bursty
+            if cfg.input.odometry_constraints == "auto"
+            else bool(cfg.input.odometry_constraints)
+        )
+        if bursty:
+            tw, rw = cfg.input.bursty_least_squares_weights
+            ls = cfg.local_slam.least_squares.model_copy(
+                update={"translation_weight": tw, "rotation_weight": rw}
+            )
+            cfg = cfg.model_copy(
+                update={"local_slam": cfg.local_slam.model_copy(update={"least_squares": ls})}
+            )
+            warnings.append(
+                f"{path}: {bursts:.0%} of the scan stamps on {scan_topic} come in bursts "
+                "(delivery-time stamps): odometry predicts scan poses with a weaker pull "
+                f"(weights {tw}/{rw})"
+                + ("" if use_odometry_constraints else " and is left out of the pose graph")
+            )
+        dump_config(cfg, out / "config.yaml")  # as used, after any adaptation to the log
         session = SlamSession(cfg, odom, use_odometry_constraints)
         tree = TransformTree(extrapolation=1.0, max_history=2000)
         pending: deque[LaserScan] = deque()
@@ -261,6 +273,7 @@ def map_log(
         "warnings": warnings,
         "odometry_samples_rejected": odom.rejected if odom is not None else 0,
         "odometry_constraints": use_odometry_constraints if odom_topic else None,
+        "scan_stamp_burst_fraction": bursts,
     }
     (out / "report.json").write_text(json.dumps(report, indent=2))
     return MappingResult(traj, report, out / "map.yaml", warnings)

@@ -26,6 +26,11 @@ class InputOptions(BaseModel):
     # but as a 1e5-weight constraint it bends the map (intel: 5.4 m → 0.031 m error).
     odometry_constraints: Literal["auto"] | bool = "auto"  # YAML reads on/off as booleans
     burst_threshold: float = 0.1
+    # With bursty stamps the odometry prediction itself is off, so the scan matcher's pull toward
+    # it is weakened to these (translation, rotation) weights. Measured (benchmarks/RESULTS.md):
+    # intel 0.031 m with Cartographer's 10/40, 0.0226 m with 3/10; the simulated loop world, whose
+    # open yard needs the pull, goes from 0.011 m to 1.3 m with 3/10, hence only when bursty.
+    bursty_least_squares_weights: tuple[float, float] = (3.0, 10.0)
 
 
 class RangeOptions(BaseModel):
