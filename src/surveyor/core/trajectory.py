@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from surveyor.core import se2, se3
+from surveyor.core import se3
 
 
 @dataclass(slots=True)
@@ -91,8 +91,3 @@ class Trajectory:
         out[exact] = nearest[exact]
         ok = exact | between
         return out, ok
-
-
-def se2_relative(poses: ArrayLike, i: ArrayLike, j: ArrayLike) -> NDArray[np.float64]:
-    p = np.asarray(poses, dtype=np.float64)
-    return se2.between(p[np.asarray(i)], p[np.asarray(j)])

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import bisect
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -130,16 +129,3 @@ class TransformTree:
 
     def lookup_2d(self, target: str, source: str, t: float | None = None) -> np.ndarray:
         return se3.se3_to_se2(self.lookup(target, source, t))
-
-
-class TimeWindow:
-    """A bounded FIFO of recent values keyed by time (used by extrapolators and sync)."""
-
-    def __init__(self, seconds: float) -> None:
-        self.seconds = seconds
-        self.items: deque[tuple[float, object]] = deque()
-
-    def push(self, t: float, value: object) -> None:
-        self.items.append((t, value))
-        while self.items and t - self.items[0][0] > self.seconds:
-            self.items.popleft()

@@ -14,11 +14,6 @@ from surveyor.io.log_reader import open_log
 POSE_KINDS = ("Odometry", "PoseStamped")
 
 
-def pose_topics(path: str | Path) -> list[str]:
-    with open_log(path) as log:
-        return [t.name for t in log.topics() if t.kind in POSE_KINDS]
-
-
 def trajectory_from_topic(path: str | Path, topic: str | None = None) -> Trajectory:
     """The poses of ``topic`` (default: the first odometry topic) by header stamp."""
     with open_log(path) as log:

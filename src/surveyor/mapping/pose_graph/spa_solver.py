@@ -186,13 +186,6 @@ def _solve_spd(a: sp.csc_matrix, b: F64) -> F64:
     return lu.solve(b)
 
 
-def edge_costs(graph: PoseGraph2D) -> F64:
-    """Per-edge squared whitened residual (before the robust loss)."""
-    w = np.empty(len(graph.i))
-    r, _ = _residuals(graph.poses, graph.i, graph.j, graph.z, graph.sqrt_info, graph.huber, w)
-    return (r**2).sum(axis=1)
-
-
 def solve(graph: PoseGraph2D, options: SolverOptions | None = None) -> SolveSummary:
     """Optimise ``graph.poses`` in place with Levenberg–Marquardt; returns the cost history."""
     opt = options or SolverOptions()
