@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import TypeVar
 
 import typer
 from rich.console import Console
@@ -12,7 +11,6 @@ from rich.console import Console
 from surveyor.core.errors import SurveyorError
 
 console = Console(stderr=True)
-T = TypeVar("T")
 
 
 @contextmanager
@@ -26,8 +24,3 @@ def cli_errors() -> Iterator[None]:
     except (OSError, ValueError) as e:
         console.print(f"[red]error:[/red] {e}", highlight=False, soft_wrap=True)
         raise typer.Exit(2) from None
-
-
-def run(fn: Callable[[], T]) -> T:
-    with cli_errors():
-        return fn()

@@ -40,7 +40,6 @@ Progress = Callable[[int, int, float], None]  # scans done, scans total, log sec
 class MappingResult:
     trajectory: Trajectory  # one row per scan, tracking frame in the map frame
     report: dict[str, object]
-    grid_path: Path | None = None
     warnings: list[str] = field(default_factory=list)
 
 
@@ -276,4 +275,4 @@ def map_log(
         "scan_stamp_burst_fraction": bursts,
     }
     (out / "report.json").write_text(json.dumps(report, indent=2))
-    return MappingResult(traj, report, out / "map.yaml", warnings)
+    return MappingResult(traj, report, warnings)

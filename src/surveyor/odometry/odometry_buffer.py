@@ -30,10 +30,6 @@ class OdometryBuffer:
         self._n += 1
 
     @property
-    def first_time(self) -> float:
-        return float(self._t[0]) if self._n else float("nan")
-
-    @property
     def last_time(self) -> float:
         return float(self._t[self._n - 1]) if self._n else float("nan")
 

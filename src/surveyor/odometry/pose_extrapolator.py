@@ -21,14 +21,9 @@ class PoseExtrapolator:
     def __init__(self, odometry: OdometryBuffer | None = None, damping: float = 1.0) -> None:
         self.odometry = odometry
         self.damping = damping  # fraction of the last motion assumed to continue without odom
-        self._last_time: float | None = None
         self._last_pose: F64 | None = None
         self._last_delta = np.zeros(3)
         self._last_odom: F64 | None = None
-
-    @property
-    def initialized(self) -> bool:
-        return self._last_pose is not None
 
     def uses_odometry_at(self, t: float) -> bool:
         return self.odometry is not None and self.odometry.covers(t, tolerance=0.5)
@@ -51,6 +46,5 @@ class PoseExtrapolator:
     def add_pose(self, t: float, pose: F64) -> None:
         if self._last_pose is not None:
             self._last_delta = se2.between(self._last_pose, pose)
-        self._last_time = t
         self._last_pose = np.asarray(pose, dtype=np.float64).copy()
         self._last_odom = self.odometry_at(t)

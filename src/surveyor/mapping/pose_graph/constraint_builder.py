@@ -104,6 +104,3 @@ class ConstraintBuilder:
         refined = self.refiner.match(submap.grid, points, res.pose, prior_pose=res.pose).pose
         self.found += 1
         return Match(se2.between(submap.local_pose, refined), res.score)
-
-    def forget(self, submap_id: int) -> None:
-        self._matchers.pop(submap_id, None)
