@@ -4,7 +4,8 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 DATA   ?= ../shared/data
 
-.PHONY: install demo test lint format bench bench-info bench-slam2d clean
+.PHONY: install demo test lint format bench bench-info bench-slam2d bench-odometry bench-fusion \
+	bench-sensors bench-filters clean
 
 install: $(VENV)/.installed
 
@@ -29,13 +30,25 @@ format: install
 	$(PY) -m ruff format src tests benchmarks
 	$(PY) -m ruff check --fix src tests benchmarks
 
-bench: bench-info bench-slam2d
+bench: bench-info bench-slam2d bench-odometry bench-fusion bench-sensors bench-filters
 
 bench-info: install
 	$(PY) benchmarks/bench_info.py --data $(DATA)
 
 bench-slam2d: install
 	$(PY) benchmarks/bench_slam2d.py --data $(DATA)
+
+bench-odometry: install
+	$(PY) benchmarks/bench_odometry.py --data $(DATA)
+
+bench-fusion: install
+	$(PY) benchmarks/bench_fusion.py --data $(DATA)
+
+bench-sensors: install
+	$(PY) benchmarks/bench_sensors.py --data $(DATA)
+
+bench-filters: install
+	$(PY) benchmarks/bench_filters.py --data $(DATA)
 
 clean:
 	rm -rf $(VENV) demo_out .pytest_cache .ruff_cache

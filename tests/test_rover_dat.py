@@ -73,3 +73,12 @@ def test_rover_scans_agree_with_wheel_odometry(data_dir: Path) -> None:
         err[mirror] = float(np.percentile(p90, 90))
     assert err[False] < 0.15
     assert err[True] > 1.5 * err[False]
+
+
+def test_open_log_ignores_options_of_other_formats(tmp_path: Path) -> None:
+    # `surveyor map` passes the bag reader's `echo` to every log; a .dat must still open.
+    good = " ".join(["1000", "0", "5", "6"] + ["0"] * 20 + ["1000"] * 682 + ["0"])
+    p = tmp_path / "x.dat"
+    p.write_text(good + "\n")
+    with open_log(p, echo="last") as r:
+        assert [t for t, _ in r.messages(["/scan"])] == ["/scan"]

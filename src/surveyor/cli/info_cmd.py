@@ -14,7 +14,7 @@ from rich.table import Table
 
 from surveyor.cli.common import cli_errors
 from surveyor.cli.common import console as err_console
-from surveyor.io.log_info import LogInfo, TopicStats, inspect_log
+from surveyor.io.log_info import LogInfo, TopicStats, inspect_log, suggest_fixes
 
 MAX_SHOWN = 8  # reader messages shown in the table view; --json has them all
 
@@ -33,7 +33,9 @@ def register(app: typer.Typer) -> None:
             info = _inspect_with_progress(file)
             elapsed = time.perf_counter() - t0
         if as_json:
-            typer.echo(json.dumps(info.to_dict(), allow_nan=False))
+            data = info.to_dict()
+            data["suggestions"] = suggest_fixes(info)
+            typer.echo(json.dumps(data, allow_nan=False))
         else:
             out = Console(highlight=False)
             if not out.is_terminal:
@@ -129,6 +131,11 @@ def render(info: LogInfo, out: Console, elapsed: float | None = None) -> None:
             out.print(f"  - {line}", markup=False)
     else:
         out.print("no problems found")
+    fixes = suggest_fixes(info)
+    if fixes:
+        out.print("[bold]suggested fixes[/bold]")
+        for line in fixes:
+            out.print(f"  - {line}", markup=False)
     shown = info.read_problems[:MAX_SHOWN]
     for line in shown:
         out.print(f"  ! {line}", markup=False)

@@ -4,7 +4,16 @@ from __future__ import annotations
 
 import typer
 
-from surveyor.cli import eval_cmd, info_cmd, map_cmd, sim_cmd, trajectory_cmd
+from surveyor.cli import (
+    eval_cmd,
+    info_cmd,
+    map_cmd,
+    odometry_cmd,
+    plot_cmd,
+    preprocess_cmd,
+    sim_cmd,
+    trajectory_cmd,
+)
 
 app = typer.Typer(
     name="surveyor",
@@ -17,6 +26,9 @@ info_cmd.register(app)
 sim_cmd.register(app)
 trajectory_cmd.register(app)
 map_cmd.register(app)
+odometry_cmd.register(app)
+preprocess_cmd.register(app)
+plot_cmd.register(app)
 app.add_typer(eval_cmd.app, name="eval", help="Score trajectories: relations, ate, rpe.")
 
 

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from surveyor.core.messages import LaserScan, TransformStamped
+from surveyor.core.messages import Imu, LaserScan, TransformStamped
 from surveyor.io.log_reader import open_log
 
 GAP_FACTOR = 5.0
@@ -125,6 +125,7 @@ class TopicStats:
     scans_nonfinite: int = 0  # scans with at least one NaN/inf range
     beams_nonfinite: int = 0
     clock_offset_s: float | None = None  # first stamp minus the median first stamp, if > 1 s
+    imu_zero_readings: int = 0  # IMU messages whose accelerations and rates are all zero
 
 
 @dataclass
@@ -176,6 +177,7 @@ class _TopicAcc:
         self.empty_frames = 0
         self.scans_nonfinite = 0
         self.beams_nonfinite = 0
+        self.imu_zero = 0
         self.static = False
 
     def add(self, msg: Any) -> None:
@@ -194,6 +196,10 @@ class _TopicAcc:
             self.empty_frames += 1
         if len(self.frames) < MAX_FRAME_IDS:
             self.frames.add(frame)
+        if isinstance(msg, Imu) and not (
+            msg.linear_acceleration.any() or msg.angular_velocity.any()
+        ):
+            self.imu_zero += 1
         if isinstance(msg, LaserScan):
             bad = msg.ranges.size - int(np.count_nonzero(np.isfinite(msg.ranges)))
             if bad:
@@ -293,6 +299,7 @@ def _topic_stats(
     ts.empty_frame_ids = acc.empty_frames
     ts.scans_nonfinite = acc.scans_nonfinite
     ts.beams_nonfinite = acc.beams_nonfinite
+    ts.imu_zero_readings = acc.imu_zero
     ts.first_stamp, ts.last_stamp = acc.first, acc.last
     if acc.first is not None and acc.last is not None:
         ts.span_s = acc.last - acc.first
@@ -354,9 +361,54 @@ def _problem_lines(info: LogInfo) -> list[str]:
             out.append(f"{n}: {t.zero_stamps} messages stamped 0 (unset header)")
         if t.beams_nonfinite:
             out.append(f"{n}: {t.beams_nonfinite} NaN/inf ranges in {t.scans_nonfinite} scans")
+        if t.imu_zero_readings:
+            out.append(f"{n}: {t.imu_zero_readings} IMU readings all zero (dead sensor?)")
         if not t.kind:
             out.append(f"{n}: type {t.msgtype} is not read by surveyor")
     if info.skipped:
         why = ", ".join(f"{v} {k}" for k, v in sorted(info.skipped.items()))
         out.append(f"reader skipped {sum(info.skipped.values())} records ({why})")
+    return out
+
+
+def suggest_fixes(info: LogInfo) -> list[str]:
+    """``surveyor preprocess`` options that would repair what :func:`inspect_log` found."""
+    out: list[str] = []
+    timed = [t for t in info.topics if t.first_stamp is not None and not t.static]
+    scans = [t.name for t in timed if t.kind in ("LaserScan", "PointCloud")]
+    imus = [t for t in info.topics if t.kind == "Imu"]
+    off = [t.name for t in timed if t.clock_offset_s is not None]
+    if off:
+        ref = f" --reference {scans[0]}" if scans else ""
+        out.append(
+            f"clocks differ ({', '.join(off)}): surveyor preprocess --sync auto{ref} "
+            "estimates and removes the offsets"
+        )
+    disorder = [t.name for t in timed if t.out_of_order]
+    if disorder:
+        out.append(
+            f"stamps out of order on {', '.join(disorder)}: surveyor preprocess reorders them "
+            "(--set sensors.dispatch.reorder_window_s=S widens the window)"
+        )
+    dups = [t.name for t in timed if t.duplicate_stamps]
+    if dups:
+        out.append(f"duplicated stamps on {', '.join(dups)}: surveyor preprocess drops them")
+    empty = [t for t in info.topics if t.empty_frame_ids]
+    if empty:
+        frames = " ".join(
+            f"--frame {t.name}={'imu_link' if t.kind == 'Imu' else 'FRAME'}" for t in empty
+        )
+        out.append(f"empty frame ids: surveyor preprocess {frames}")
+    zero = [t.name for t in info.topics if t.zero_stamps and not t.static]
+    if zero:
+        out.append(f"unset stamps on {', '.join(zero)}: surveyor preprocess uses receive times")
+    dead = [t.name for t in imus if t.imu_zero_readings]
+    gappy = [t.name for t in imus if t.gaps]
+    if dead or gappy:
+        what = ", ".join(sorted(set(dead + gappy)))
+        out.append(f"IMU dead or silent at times ({what}): surveyor preprocess --virtual-imu auto")
+    elif not imus and scans and any(t.kind == "PointCloud" for t in timed):
+        out.append(
+            "no IMU for 3D SLAM: surveyor preprocess --virtual-imu on adds a gravity-only one"
+        )
     return out

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,8 +39,16 @@ class LogReader(Protocol):
     def __exit__(self, *exc: object) -> None: ...
 
 
+def _accepted(cls: type, options: dict[str, object]) -> dict[str, object]:
+    # Options are per format (``echo`` means nothing to a CARMEN log): pass on what it takes.
+    params = inspect.signature(cls.__init__).parameters
+    return {k: v for k, v in options.items() if k in params}
+
+
 def open_log(path: str | Path, **options: object) -> LogReader:
-    """Open a ROS 1 bag, ROS 2 bag (folder or .db3), MCAP or CARMEN log by its name/content."""
+    """Open a ROS 1 bag, ROS 2 bag (folder or .db3), MCAP or CARMEN log by its name/content.
+
+    Options a format does not know are ignored, so callers can pass one set for any log."""
     p = Path(path)
     if not p.exists():
         raise InputError(str(p), "no such file or directory")
@@ -47,11 +56,28 @@ def open_log(path: str | Path, **options: object) -> LogReader:
     if name.endswith((".log", ".log.gz", ".clf", ".clf.gz", ".carmen", ".carmen.gz")):
         from surveyor.io.carmen import CarmenReader
 
-        return CarmenReader(p, **options)  # type: ignore[arg-type]
+        return CarmenReader(p, **_accepted(CarmenReader, options))  # type: ignore[arg-type]
     if name.endswith(".dat"):  # BreezySLAM rover logs
         from surveyor.io.rover_dat import RoverDatReader
 
-        return RoverDatReader(p, **options)  # type: ignore[arg-type]
+        return RoverDatReader(p, **_accepted(RoverDatReader, options))  # type: ignore[arg-type]
     from surveyor.io.rosbag import RosbagReader
 
-    return RosbagReader(p, **options)  # type: ignore[arg-type]
+    return RosbagReader(p, **_accepted(RosbagReader, options))  # type: ignore[arg-type]
+
+
+def timed_messages(
+    reader: LogReader, topics: list[str] | None = None
+) -> Iterator[tuple[str, Message, float]]:
+    """``(topic, message, receive_time)`` from any reader.
+
+    Readers that know when each record was logged (bags, MCAP) provide ``timed_messages``; for
+    the others (CARMEN, rover logs) the header stamp stands in for the receive time, which makes
+    receive-time clock estimates uninformative (and detectably so: stamp - receive is 0).
+    """
+    timed = getattr(reader, "timed_messages", None)
+    if timed is not None:
+        yield from timed(topics)
+        return
+    for topic, msg in reader.messages(topics):
+        yield topic, msg, msg.stamp

@@ -20,6 +20,13 @@ class ReadReport:
         self.skipped.clear()
         self.problems.clear()
 
+    def merge(self, other: ReadReport) -> None:
+        """Add another report's counts (one log read by several readers)."""
+        self.read.update(other.read)
+        self.skipped.update(other.skipped)
+        room = self.max_problems - len(self.problems)
+        self.problems.extend(other.problems[: max(room, 0)])
+
     def count(self, topic: str) -> None:
         self.read[topic] += 1
 

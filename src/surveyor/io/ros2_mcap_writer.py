@@ -12,7 +12,8 @@ core message            ROS 2 message
 ``LaserScan``           ``sensor_msgs/msg/LaserScan``
 ``Odometry``            ``nav_msgs/msg/Odometry`` (covariances zero: unknown)
 ``Imu``                 ``sensor_msgs/msg/Imu`` (no orientation: ``orientation_covariance[0]
-                        = -1``, the ROS convention)
+                        = -1``, the ROS convention; a virtual IMU also gets
+                        ``angular_velocity_covariance[0] = -1``: no rates measured)
 ``NavSatFix``           ``sensor_msgs/msg/NavSatFix`` (service GPS; covariance type
                         DIAGONAL_KNOWN/KNOWN when a covariance is given, else UNKNOWN)
 ``TransformStamped``    ``tf2_msgs/msg/TFMessage``; a list of them becomes one TFMessage
@@ -168,12 +169,15 @@ def _imu(m: Imu) -> Any:
         q = (0.0, 0.0, 0.0, 1.0)
     else:
         q = m.orientation
+    wcov = np.zeros(9)
+    if m.virtual:  # a virtual IMU measures no rates: REP 145 "no estimate" marks it in the file
+        wcov[0] = -1.0
     return _B.t["sensor_msgs/msg/Imu"](
         header=_B.header(m.stamp, m.frame_id),
         orientation=_B.quat(q),
         orientation_covariance=ocov,
         angular_velocity=_B.vec(m.angular_velocity),
-        angular_velocity_covariance=np.zeros(9),
+        angular_velocity_covariance=wcov,
         linear_acceleration=_B.vec(m.linear_acceleration),
         linear_acceleration_covariance=np.zeros(9),
     )

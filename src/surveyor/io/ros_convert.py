@@ -16,7 +16,8 @@ Conventions worth knowing:
   ``WheelState(left_ticks, right_ticks)``; other joint states (arms, wheel angles in radians)
   are not wheel counts and are skipped as unconvertible;
 * ``sensor_msgs/Imu`` orientation is ``None`` when ``orientation_covariance[0] == -1``
-  (REP 145: "no estimate") or the quaternion is all zeros;
+  (REP 145: "no estimate") or the quaternion is all zeros; ``angular_velocity_covariance[0]
+  == -1`` (no rates measured, how surveyor writes a virtual IMU) sets ``virtual``;
 * ``PointCloud2`` per-point times become offsets in seconds from the header stamp, see
   :func:`point_time_offsets`.
 """
@@ -361,6 +362,7 @@ def convert_imu(m: Any) -> Converted:
             angular_velocity=_vec3(m.angular_velocity),
             linear_acceleration=_vec3(m.linear_acceleration),
             orientation=_quat(q) if has_orientation else None,
+            virtual=bool(m.angular_velocity_covariance[0] == -1.0),
         ),
     )
 

@@ -208,6 +208,17 @@ class RosbagReader:
         ``report.read`` counts log records per topic (a TFMessage counts once). Requested topics
         that are absent or of an unsupported type are noted in ``report.problems``.
         """
+        for topic, msg, _receive in self.timed_messages(topics):
+            yield topic, msg
+
+    def timed_messages(
+        self, topics: list[str] | None = None
+    ) -> Iterator[tuple[str, Message, float]]:
+        """As :meth:`messages`, with each record's log (receive) time in seconds as well.
+
+        The log time is what the recorder's clock said when the message arrived; the sensors
+        layer compares it with header stamps to estimate sensor clock offsets.
+        """
         reader = self._open_reader()
         conns = self._select(topics)
         if not conns:
@@ -223,7 +234,7 @@ class RosbagReader:
         it = reader.messages(connections=conns)
         while True:
             try:
-                conn, _t_ns, raw = next(it)
+                conn, t_ns, raw = next(it)
             except StopIteration:
                 break
             except Exception as e:  # damaged chunk/index: the rest of the log is unreachable
@@ -243,8 +254,9 @@ class RosbagReader:
                 report.skip("unconvertible message", f"{topic} #{i}", _why(e))
                 continue
             report.count(topic)
+            receive = t_ns * 1e-9
             for msg in out:
-                yield topic, msg
+                yield topic, msg, receive
 
     def _deserializer(self, reader: AnyReader | Ros1Scan) -> Callable[[bytes, str], object]:
         # Bound methods of the typestore skip AnyReader's per-call dispatch and re-wrapping.

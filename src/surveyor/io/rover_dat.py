@@ -37,6 +37,7 @@ class RoverDatReader:
 
     def __init__(self, path: str | Path, *, laser_offset: float = 0.145) -> None:
         self.path = Path(path)
+        self.wheel_geometry = dict(ROVER_WHEELS)  # a sensor fact consumers may use
         if not self.path.is_file():
             raise InputError(str(self.path), "no such file")
         self.laser_offset = laser_offset

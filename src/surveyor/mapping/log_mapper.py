@@ -5,11 +5,13 @@ the products (map_server map, PNG, TUM trajectory with one row per scan, config,
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,19 +19,24 @@ from numpy.typing import NDArray
 from surveyor.core import se2
 from surveyor.core.config import dump_config
 from surveyor.core.errors import InputError, TransformError
-from surveyor.core.messages import LaserScan, Odometry, TransformStamped
+from surveyor.core.messages import LaserScan, Odometry, TransformStamped, WheelState
 from surveyor.core.trajectory import Trajectory
 from surveyor.core.transform_tree import TransformTree
-from surveyor.io.log_reader import open_log
+from surveyor.io.log_reader import open_log, timed_messages
 from surveyor.io.map_files import OccupancyMap, write_map, write_png
+from surveyor.io.read_report import ReadReport
 from surveyor.io.tum import write_tum
 from surveyor.mapping.local_trajectory_builder import LocalResult, LocalTrajectoryBuilder
 from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.map_render import render_grid
+from surveyor.mapping.odometry_lag import OdometryLagTracker
 from surveyor.mapping.pose_graph.pose_graph_2d import PoseGraph
 from surveyor.odometry.odometry_buffer import OdometryBuffer
 from surveyor.odometry.pose_extrapolator import PoseExtrapolator
+from surveyor.odometry.wheel_odometry import WheelOdometer
+from surveyor.odometry.wheel_params import WheelParams
 from surveyor.sensors.scan_points import RangeData, scan_to_range_data
+from surveyor.sensors.sensor_pipeline import MergedLog, SensorPipeline, prescan_log
 from surveyor.sensors.stamp_quality import burst_fraction
 
 F64 = NDArray[np.float64]
@@ -58,11 +65,22 @@ class SlamSession:
         self.scan_local: list[F64] = []
         self.scan_last_node: list[int] = []  # newest node at or before each scan, -1 if none
         self.node_scans: list[RangeData] = []
+        offset = config.input.odometry_time_offset
+        self.lag_tracker: OdometryLagTracker | None = None
+        if odometry is not None:
+            if offset == "auto":
+                self.lag_tracker = OdometryLagTracker(config.input.odometry_lag)
+            else:
+                odometry.time_offset = float(offset)
 
     def add(self, data: RangeData) -> LocalResult:
         res = self.local.add_range_data(data)
         self.scan_stamps.append(res.stamp)
         self.scan_local.append(res.local_pose)
+        if self.lag_tracker is not None and np.isfinite(res.score):
+            self.lag_tracker.add(res.stamp, float(res.local_pose[2]))
+            if self.lag_tracker.due():
+                self._update_odometry_lag()
         if res.inserted_into:
             odom = None
             if self.odometry_constraints:
@@ -73,6 +91,20 @@ class SlamSession:
             self.node_scans.append(data)
         self.scan_last_node.append(len(self.graph.nodes) - 1)
         return res
+
+    def _update_odometry_lag(self) -> None:
+        assert self.lag_tracker is not None and self.odometry is not None
+        t, p = self.odometry.raw()
+        lag = self.lag_tracker.update(t, p[:, 2], self.odometry.time_offset)
+        if lag is None:
+            return
+        self.odometry.time_offset = lag
+        self.local.extrapolator.odometry_changed()
+        if self.odometry_constraints and self.graph.nodes:
+            stamps = np.array([n.stamp for n in self.graph.nodes])
+            for node, pose in zip(self.graph.nodes, self.odometry.at_many(stamps), strict=True):
+                if node.odometry is not None:
+                    node.odometry = pose
 
     def finish(self) -> None:
         g = self.graph
@@ -97,6 +129,32 @@ class SlamSession:
         alpha = np.where(span > 0, (t - nt[prev]) / np.where(span > 0, span, 1), 0.0)
         c = se2.interpolate(corr[prev], corr[nxt], np.clip(alpha, 0, 1))
         return Trajectory.from_se2(t, se2.compose(c, local))
+
+
+def _repair_summary(rep: dict[str, Any]) -> str:
+    """One line of what the sensors layer changed, empty when nothing."""
+    parts = [f"{t} {v:+.3f} s" for t, v in rep["clock_offsets"].items() if v != 0.0]
+    parts = ["clock " + ", ".join(parts)] if parts else []
+    for key in ("reordered", "dropped", "repaired", "removed"):
+        items = [f"{k} {n}" for k, n in rep[key].items() if n]
+        if items:
+            parts.append(f"{key} " + ", ".join(items))
+    if rep["virtual_imu"]:
+        parts.append(f"virtual IMU messages {rep['virtual_imu']}")
+    return "; ".join(parts)
+
+
+def _wheel_params(cfg: MapConfig, log: object) -> WheelParams:
+    if cfg.input.wheels is not None:
+        return cfg.input.wheels
+    geometry = getattr(log, "wheel_geometry", None)  # readers that know their robot
+    if geometry:
+        return WheelParams(
+            wheel_radius=geometry["wheel_radius"],
+            half_track=geometry["half_axle"],
+            ticks_per_rev=int(geometry["ticks_per_rev"]),
+        )
+    return WheelParams()
 
 
 def _pick_topic(kinds: dict[str, str], wanted: str | None, kind: str, path: Path) -> str | None:
@@ -130,6 +188,12 @@ def map_log(
             if cfg.input.use_odometry
             else None
         )
+        wheels: WheelOdometer | None = None
+        if odom_topic is None and cfg.input.use_odometry and cfg.input.odom_topic is None:
+            # No odometry topic but wheel encoders / speed+steering: integrate them.
+            odom_topic = _pick_topic(kinds, None, "WheelState", path)
+            if odom_topic is not None:
+                wheels = WheelOdometer(_wheel_params(cfg, log))
         total = next(t.count for t in infos if t.name == scan_topic)
         tf_topics = [n for n, k in kinds.items() if k == "TransformStamped"]
         wanted = [scan_topic] + ([odom_topic] if odom_topic else []) + tf_topics
@@ -148,9 +212,12 @@ def map_log(
             ls = cfg.local_slam.least_squares.model_copy(
                 update={"translation_weight": tw, "rotation_weight": rw}
             )
-            cfg = cfg.model_copy(
-                update={"local_slam": cfg.local_slam.model_copy(update={"least_squares": ls})}
+            # Nor is the pose-only prediction a fair rival to odometry there: both are off in
+            # time-varying ways, and letting it win on score cost intel 0.022 → 0.034 m.
+            local = cfg.local_slam.model_copy(
+                update={"least_squares": ls, "odometry_doubt_distance": math.inf}
             )
+            cfg = cfg.model_copy(update={"local_slam": local})
             warnings.append(
                 f"{path}: {bursts:.0%} of the scan stamps on {scan_topic} come in bursts "
                 "(delivery-time stamps): odometry predicts scan poses with a weaker pull "
@@ -183,13 +250,17 @@ def map_log(
                     )
                 return np.zeros(3)
 
+        scan_mounts: list[F64] = []  # the scanner's pose on the robot, per scan
+
         def process(scan: LaserScan) -> None:
             nonlocal done, first_stamp
             if first_stamp is None:
                 first_stamp = scan.stamp
+            mount = sensor_pose(scan.frame_id, scan.stamp)
+            scan_mounts.append(mount)
             data = scan_to_range_data(
                 scan,
-                sensor_pose(scan.frame_id, scan.stamp),
+                mount,
                 cfg.range.min_range,
                 cfg.range.max_range,
                 cfg.range.missing_data_ray_length,
@@ -200,10 +271,22 @@ def map_log(
                 progress(done, total, scan.stamp - first_stamp)
 
         scans_read = 0
-        for topic, msg in log.messages(wanted):
+        sensors = SensorPipeline(cfg.sensors.resolved(kinds).model_copy(update={"topics": wanted}))
+        pre = prescan_log(log, sensors.options)
+        merged: MergedLog | None = None
+        if pre.needs_merge:  # a sensor clock far off: read topic by topic, merge by stamp
+            merged = MergedLog(lambda: open_log(path, echo=cfg.input.echo), wanted, pre.offsets)
+            stream = merged.timed_messages()
+        else:
+            stream = timed_messages(log, wanted)
+        for topic, msg in sensors.run(stream, pre.offsets):
             if isinstance(msg, TransformStamped):
                 tree.add(msg)
-            elif isinstance(msg, Odometry) and odom is not None:
+            elif isinstance(msg, (Odometry, WheelState)) and odom is not None:
+                if isinstance(msg, WheelState):
+                    if wheels is None or (odo := wheels.update(msg)) is None:
+                        continue
+                    msg = odo
                 odom.add(msg.stamp, msg.pose2d)
                 while pending and odom.last_time >= pending[0].stamp:
                     process(pending.popleft())
@@ -221,6 +304,14 @@ def map_log(
         while pending:
             process(pending.popleft())
         read_report = log.report
+        if merged is not None:
+            read_report = ReadReport(str(path))
+            for r in merged.reports:
+                read_report.merge(r)
+        sensor_report = sensors.report.to_dict()
+        repairs = _repair_summary(sensor_report)
+        if repairs:
+            warnings.append(f"{path}: sensor repairs: {repairs}")
         log_span = (
             session.scan_stamps[-1] - session.scan_stamps[0]
             if len(session.scan_stamps) > 1
@@ -228,11 +319,20 @@ def map_log(
         )
     if not session.scan_stamps:
         raise InputError(str(path), f"no usable scans on {scan_topic}")
+    if odom is not None and odom.time_offset != 0.0 and session.lag_tracker is not None:
+        warnings.append(
+            f"{path}: the odometry on {odom_topic} lags the scans by {odom.time_offset:+.3f} s "
+            "(estimated from the matched scans); its stamps were shifted by that much"
+        )
     t_final = time.perf_counter()
     session.finish()
     final_seconds = time.perf_counter() - t_final
     traj = session.trajectory()
     write_tum(out / "trajectory.tum", traj)
+    # The scanner's own poses: what benchmarks built from laser poses (the Freiburg relations,
+    # CARMEN's FLASER poses) measure; differs from trajectory.tum by the mounting offset.
+    sensor_traj = Trajectory.from_se2(traj.stamps, se2.compose(traj.se2(), np.array(scan_mounts)))
+    write_tum(out / "scan_poses.tum", sensor_traj)
     g = session.graph
     node_poses = np.array([n.global_pose for n in g.nodes]).reshape(-1, 3)
     grid = render_grid(
@@ -248,7 +348,7 @@ def map_log(
     )
     write_map(occ, out / "map.yaml")
     if cfg.output.write_png:
-        write_png(occ, out / "map.png")
+        write_png(occ, out / "map.png", mode="scale")  # for eyes; the PGM stays trinary
     wall = time.perf_counter() - wall0
     report: dict[str, object] = {
         "input": str(path),
@@ -268,9 +368,22 @@ def map_log(
         "wall_seconds": wall,
         "real_time_factor": log_span / wall if wall > 0 else None,
         "messages_skipped": dict(read_report.skipped),
+        "clock_offsets": sensor_report["clock_offsets"],
+        "dropped": sensor_report["dropped"],
+        "reordered": sensor_report["reordered"],
+        "sensors": sensor_report,
         "problems": read_report.problems[:20],
         "warnings": warnings,
         "odometry_samples_rejected": odom.rejected if odom is not None else 0,
+        "odometry_constraints_gated": g.odometry_constraints_gated,
+        "odometry_time_offset": odom.time_offset if odom is not None else None,
+        "odometry_lag_confidence": (
+            session.lag_tracker.adopted.confidence
+            if session.lag_tracker is not None and session.lag_tracker.adopted is not None
+            else None
+        ),
+        "odometry_predictions_overruled": session.local.odometry_overruled,
+        "prior_overruled": session.local.prior_overruled,
         "odometry_constraints": use_odometry_constraints if odom_topic else None,
         "scan_stamp_burst_fraction": bursts,
     }

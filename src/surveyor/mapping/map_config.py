@@ -8,7 +8,11 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from surveyor.core.messages import EchoMode
 from surveyor.mapping.local_trajectory_builder import LocalSlamOptions
+from surveyor.mapping.odometry_lag import OdometryLagOptions
 from surveyor.mapping.pose_graph.pose_graph_2d import PoseGraphOptions
+from surveyor.odometry.wheel_params import WheelParams
+from surveyor.sensors.sensor_pipeline import SensorOptions
+from surveyor.sensors.virtual_imu import VirtualImuOptions
 
 
 class InputOptions(BaseModel):
@@ -31,6 +35,13 @@ class InputOptions(BaseModel):
     # intel 0.031 m with Cartographer's 10/40, 0.0226 m with 3/10; the simulated loop world, whose
     # open yard needs the pull, goes from 0.011 m to 1.3 m with 3/10, hence only when bursty.
     bursty_least_squares_weights: tuple[float, float] = (3.0, 10.0)
+    # Seconds added to the odometry stamps; "auto" estimates them from the matched scans as the
+    # log goes on (mapping.odometry_lag) — fr079's odometry lags its scans by about 0.13 s.
+    odometry_time_offset: Literal["auto"] | float = "auto"
+    odometry_lag: OdometryLagOptions = Field(default_factory=OdometryLagOptions)
+    # Wheel geometry for logs with encoder ticks or speed+steering but no odometry topic;
+    # default: what the reader knows of its robot (rover .dat), else the simulator's robot.
+    wheels: WheelParams | None = None
 
 
 class RangeOptions(BaseModel):
@@ -46,9 +57,15 @@ class OutputOptions(BaseModel):
     write_png: bool = True
 
 
+def _map_sensors() -> SensorOptions:
+    # 2D SLAM does not use an IMU yet, so no virtual one is made for it by default.
+    return SensorOptions(virtual_imu=VirtualImuOptions(enabled="off"))
+
+
 class MapConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
     input: InputOptions = Field(default_factory=InputOptions)
+    sensors: SensorOptions = Field(default_factory=_map_sensors)
     range: RangeOptions = Field(default_factory=RangeOptions)
     local_slam: LocalSlamOptions = Field(default_factory=LocalSlamOptions)
     pose_graph: PoseGraphOptions = Field(default_factory=PoseGraphOptions)

@@ -14,6 +14,9 @@ class OdometryBuffer:
         self._p = np.empty((capacity, 3))
         self._n = 0
         self.rejected = 0  # out-of-order samples that were dropped
+        # Seconds added to every stamp on lookup: the odometry's latency relative to the scans,
+        # once estimated (mapping.odometry_lag).
+        self.time_offset = 0.0
 
     def __len__(self) -> int:
         return self._n
@@ -31,13 +34,23 @@ class OdometryBuffer:
 
     @property
     def last_time(self) -> float:
-        return float(self._t[self._n - 1]) if self._n else float("nan")
+        return float(self._t[self._n - 1]) + self.time_offset if self._n else float("nan")
 
     def covers(self, t: float, tolerance: float = 0.0) -> bool:
+        t = t - self.time_offset
         return self._n > 0 and self._t[0] - tolerance <= t <= self._t[self._n - 1] + tolerance
 
     def at(self, t: float) -> NDArray[np.float64]:
         """Interpolated odometry pose at t (clamped to the buffered span)."""
+        return self.at_many(np.array([t]))[0]
+
+    def at_many(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
         if self._n == 0:
             raise ValueError("no odometry buffered")
-        return se2.interpolate_trajectory(self._t[: self._n], self._p[: self._n], t)[0]
+        return se2.interpolate_trajectory(
+            self._t[: self._n], self._p[: self._n], np.asarray(t) - self.time_offset
+        )
+
+    def raw(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Stamps (without the offset) and poses buffered so far (views)."""
+        return self._t[: self._n], self._p[: self._n]

@@ -24,6 +24,7 @@ class PoseExtrapolator:
         self._last_pose: F64 | None = None
         self._last_delta = np.zeros(3)
         self._last_odom: F64 | None = None
+        self._last_t = float("nan")
 
     def uses_odometry_at(self, t: float) -> bool:
         return self.odometry is not None and self.odometry.covers(t, tolerance=0.5)
@@ -41,10 +42,22 @@ class PoseExtrapolator:
         now = self.odometry_at(t)
         if self._last_odom is not None and now is not None:
             return se2.compose(self._last_pose, se2.between(self._last_odom, now))
+        return self.predict_from_poses()
+
+    def predict_from_poses(self) -> F64:
+        """The prediction without odometry: the last per-scan motion repeated."""
+        if self._last_pose is None:
+            return np.zeros(3)
         return se2.compose(self._last_pose, self.damping * self._last_delta)
 
     def add_pose(self, t: float, pose: F64) -> None:
         if self._last_pose is not None:
             self._last_delta = se2.between(self._last_pose, pose)
         self._last_pose = np.asarray(pose, dtype=np.float64).copy()
+        self._last_t = t
         self._last_odom = self.odometry_at(t)
+
+    def odometry_changed(self) -> None:
+        """Re-read the odometry at the last pose after the buffer's time offset changed."""
+        if self._last_pose is not None:
+            self._last_odom = self.odometry_at(self._last_t)

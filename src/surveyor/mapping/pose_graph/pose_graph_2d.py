@@ -51,6 +51,11 @@ class PoseGraphOptions(BaseModel):
     local_slam_pose_rotation_weight: float = 1e5
     odometry_translation_weight: float = 1e5
     odometry_rotation_weight: float = 1e5
+    # An odometry constraint whose motion disagrees with local SLAM's by more than this is left
+    # out: at 1e5 weight one wrong odometry step (slip, a sign error when reversing) bends the
+    # whole map, while small consistent drift still passes and is what odometry is good for.
+    odometry_gate_translation: float = 0.1
+    odometry_gate_rotation: float = float(np.radians(5.0))
     huber_scale: float = 1e1
     loop_closure_filter: AdaptiveVoxelFilterOptions = Field(
         default_factory=lambda: AdaptiveVoxelFilterOptions(
@@ -98,6 +103,7 @@ class PoseGraph:
         self.builder = ConstraintBuilder(options.constraint_builder)
         self.optimization_seconds: list[float] = []
         self._nodes_since_optimization = 0
+        self.odometry_constraints_gated = 0  # in the latest problem built
         self._finished_checked: set[int] = set()
         self._pending: dict[int, list[tuple[Constraint, F64]]] = {}
 
@@ -295,9 +301,16 @@ class PoseGraph:
                 odo = np.array(
                     [n.odometry if n.odometry is not None else np.zeros(3) for n in self.nodes]
                 )
+                z_odo = se2.between(odo[both], odo[both + 1])
+                diff = se2.between(parts_z[1][both], z_odo)
+                ok = (np.hypot(diff[:, 0], diff[:, 1]) <= o.odometry_gate_translation) & (
+                    np.abs(diff[:, 2]) <= o.odometry_gate_rotation
+                )
+                self.odometry_constraints_gated = int(len(both) - ok.sum())
+                both, z_odo = both[ok], z_odo[ok]
                 parts_i.append(seq[both])
                 parts_j.append(seq[both] + 1)
-                parts_z.append(se2.between(odo[both], odo[both + 1]))
+                parts_z.append(z_odo)
                 parts_tw.append(np.full(len(both), o.odometry_translation_weight))
                 parts_rw.append(np.full(len(both), o.odometry_rotation_weight))
                 parts_h.append(np.zeros(len(both)))

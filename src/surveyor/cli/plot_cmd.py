@@ -1,0 +1,118 @@
+"""``surveyor plot-map MAP.yaml [TRAJ.tum ...] -o OUT.png``: trajectories drawn over a map.
+
+``--odometry-from LOG`` adds the log's own odometry (an Odometry topic as recorded, or wheel
+ticks / speed integrated), moved so it starts at the first trajectory's first pose: the
+drift of odometry alone then shows against the map and the SLAM path.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from surveyor.cli.common import cli_errors, console
+from surveyor.core import se2
+from surveyor.core.errors import InputError
+from surveyor.core.messages import WheelState
+from surveyor.core.trajectory import Trajectory
+from surveyor.io.log_reader import open_log
+from surveyor.io.map_files import read_map
+from surveyor.io.pose_topic import trajectory_from_topic
+from surveyor.io.tum import read_tum
+from surveyor.odometry.wheel_odometry import integrate_wheel_states
+from surveyor.odometry.wheel_params import WheelParams
+from surveyor.viz.map_overlay import OverlayPath, plot_map_overlay
+
+
+def log_odometry(path: Path, topic: str | None = None) -> Trajectory:
+    """The odometry of a log: its Odometry topic, else its wheel states integrated."""
+    with open_log(path) as log:
+        kinds = {t.name: t.kind for t in log.topics()}
+        if topic is None:
+            topic = next((n for n, k in kinds.items() if k == "Odometry"), None) or next(
+                (n for n, k in kinds.items() if k == "WheelState"), None
+            )
+            if topic is None:
+                raise InputError(str(path), "no Odometry or WheelState topic")
+        if kinds.get(topic) != "WheelState":
+            return trajectory_from_topic(path, topic)
+        geometry = getattr(log, "wheel_geometry", None)  # readers that know their robot
+        params = WheelParams()
+        if geometry:
+            params = WheelParams(
+                wheel_radius=geometry["wheel_radius"],
+                half_track=geometry["half_axle"],
+                ticks_per_rev=int(geometry["ticks_per_rev"]),
+            )
+        states = [m for _, m in log.messages([topic]) if isinstance(m, WheelState)]
+    stamps, poses = integrate_wheel_states(states, params)
+    if len(stamps) == 0:
+        raise InputError(str(path), f"topic {topic!r} holds no usable wheel states")
+    return Trajectory.from_se2(stamps, poses)
+
+
+def anchor_at_start(traj: Trajectory, reference: Trajectory) -> np.ndarray:
+    """``traj``'s 2D poses moved rigidly so that at ``reference``'s first stamp it is there."""
+    poses = traj.se2()
+    t0 = reference.stamps[0]
+    at_t0 = se2.interpolate_trajectory(traj.stamps, poses, t0)[0]
+    move = se2.compose(reference.se2()[0], se2.inverse(at_t0))
+    return se2.compose(move, poses)
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("plot-map")
+    def plot_map_cmd(
+        map_yaml: Annotated[Path, typer.Argument(help="map_server YAML (e.g. a map run's).")],
+        out: Annotated[Path, typer.Option("-o", "--out", help="PNG to write.")],
+        trajectories: Annotated[
+            list[Path] | None, typer.Argument(help="TUM trajectories in the map frame.")
+        ] = None,
+        label: Annotated[
+            list[str] | None, typer.Option("--label", help="Legend name per TRAJ, in order.")
+        ] = None,
+        odometry_from: Annotated[
+            Path | None,
+            typer.Option(help="Log whose odometry (or integrated wheel ticks) is drawn too."),
+        ] = None,
+        odometry_topic: Annotated[
+            str | None, typer.Option(help="Odometry or WheelState topic of that log.")
+        ] = None,
+        odometry_label: Annotated[
+            str | None, typer.Option(help="Legend name of the odometry path.")
+        ] = None,
+        title: Annotated[str, typer.Option(help="Figure title.")] = "",
+    ) -> None:
+        """Draw trajectories over an occupancy map, with a legend and a scale bar."""
+        with cli_errors():
+            files = list(trajectories or [])
+            names = list(label or [])
+            if len(names) > len(files):
+                raise typer.BadParameter(f"{len(names)} labels for {len(files)} trajectories")
+            if not files and odometry_from is None:
+                raise typer.BadParameter("give a trajectory or --odometry-from")
+            occ = read_map(map_yaml)
+            paths: list[OverlayPath] = []
+            first: Trajectory | None = None
+            for i, f in enumerate(files):
+                traj = read_tum(f)
+                if len(traj) == 0:
+                    raise InputError(str(f), "trajectory holds no poses")
+                first = first or traj
+                name = names[i] if i < len(names) else f.stem
+                paths.append(OverlayPath(name, traj.positions[:, :2]))
+            if odometry_from is not None:
+                odo = log_odometry(odometry_from, odometry_topic)
+                xy = odo.positions[:, :2] if first is None else anchor_at_start(odo, first)[:, :2]
+                name = odometry_label or (
+                    "odometry only" + ("" if first is None else " (same start)")
+                )
+                paths.append(OverlayPath(name, xy))
+            fig = plot_map_overlay(out, occ, paths, title=title)
+            console.print(
+                f"{len(paths)} paths over a {occ.width}x{occ.height} map "
+                f"({occ.resolution:g} m/cell) → {fig.path} ({fig.width}x{fig.height} px)"
+            )

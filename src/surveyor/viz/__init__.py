@@ -1,0 +1,1 @@
+"""Figures: maps and trajectories, odometry comparisons (matplotlib, imported lazily)."""
