@@ -51,8 +51,18 @@ def run(name: str, data: Path, out: Path, overrides: list[str]) -> dict[str, obj
             "eval", "relations", str(out / "trajectory.tum"), str(data / "slam2d" / rel), "--json"
         ).stdout
     )
+    # The same trajectory at the scanner (scan_poses.tum): the frame the Freiburg relations
+    # turn out to be in where the laser is mounted off base_link (fr079, 0.04 m ahead).
+    at_scanner = json.loads(
+        surveyor(
+            "eval", "relations", str(out / "scan_poses.tum"), str(data / "slam2d" / rel), "--json"
+        ).stdout
+    )
     report = json.loads((out / "report.json").read_text())
     return {
+        "scanner_trans": at_scanner["abs_trans_mean_m"],
+        "scanner_trans_std": at_scanner["abs_trans_std_m"],
+        "odometry_lag": report.get("odometry_time_offset"),
         "name": name,
         "trans": score["abs_trans_mean_m"],
         "trans_std": score["abs_trans_std_m"],
@@ -98,21 +108,24 @@ def main() -> None:
         + "); default configuration for all three logs.  ",
         f"Date: {dt.date.today().isoformat()}; {os.cpu_count()} cores. Wall time is the whole "
         "`surveyor map` process (start-up, reading, SLAM, final optimization, writing the map). "
-        "Peak memory is the max RSS of that process.",
+        'Peak memory is the max RSS of that process. "at the scanner" scores `scan_poses.tum` '
+        "(the laser's poses) instead of `trajectory.tum` (base_link): the relations are laser "
+        "poses, so they differ where the laser is off base_link (fr079).",
         "",
         "| dataset | abs. trans. error (m) | abs. rot. error (°) | must / goal (m) | "
-        "Cartographer (m / °) | wall (s) | must (s) | real-time factor | peak MB | "
-        "loop closures | relations used/missing |",
-        "|---|---|---|---|---|---:|---:|---:|---:|---:|---|",
+        "at the scanner (m) | Cartographer (m / °) | wall (s) | must (s) | real-time factor | "
+        "peak MB | loop closures | odometry lag (s) | relations used/missing |",
+        "|---|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---|",
     ]
     for r in rows:
         c = CARTOGRAPHER[str(r["name"])]
         lines.append(
             f"| {r['name']} | {r['trans']:.4f} ± {r['trans_std']:.4f} | "
             f"{r['rot']:.3f} ± {r['rot_std']:.3f} | ≤ {r['must']} / ≤ {r['goal']} | "
+            f"{r['scanner_trans']:.4f} ± {r['scanner_trans_std']:.4f} | "
             f"{c[0]} / {c[1]} | {r['wall']:.1f} | ≤ {r['wall_must']:.0f} | "
             f"{r['log_seconds'] / r['wall']:.1f}x | {r['peak_mb']:.0f} | {r['loops']} | "
-            f"{r['used']}/{r['missing']} |"
+            f"{r['odometry_lag']} | {r['used']}/{r['missing']} |"
         )
     body = "\n".join(lines)
     print(body)

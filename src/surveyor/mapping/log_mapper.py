@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from surveyor.core import se2
 from surveyor.core.config import dump_config
 from surveyor.core.errors import InputError, TransformError
-from surveyor.core.messages import LaserScan, Odometry, TransformStamped, WheelState
+from surveyor.core.messages import Imu, LaserScan, Odometry, TransformStamped, WheelState
 from surveyor.core.trajectory import Trajectory
 from surveyor.core.transform_tree import TransformTree
 from surveyor.io.log_reader import open_log, timed_messages
@@ -31,6 +31,7 @@ from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.map_render import render_grid
 from surveyor.mapping.odometry_lag import OdometryLagTracker
 from surveyor.mapping.pose_graph.pose_graph_2d import PoseGraph
+from surveyor.odometry.fused_odometer import FusedOdometer
 from surveyor.odometry.odometry_buffer import OdometryBuffer
 from surveyor.odometry.pose_extrapolator import PoseExtrapolator
 from surveyor.odometry.wheel_odometry import WheelOdometer
@@ -198,6 +199,13 @@ def map_log(
         tf_topics = [n for n, k in kinds.items() if k == "TransformStamped"]
         wanted = [scan_topic] + ([odom_topic] if odom_topic else []) + tf_topics
         odom = OdometryBuffer() if odom_topic else None
+        # With an IMU, the extrapolator gets wheel distance + IMU heading fused (REP 105's
+        # continuous odom → base_link filter) instead of the wheels alone.
+        imu_topic = _pick_topic(kinds, None, "Imu", path) if cfg.input.fuse_imu else None
+        fusion: FusedOdometer | None = None
+        if imu_topic is not None and odom_topic is not None:
+            fusion = FusedOdometer(cfg.input.fusion, wheels=_wheel_params(cfg, log))
+            wanted.append(imu_topic)
         bursts = 0.0
         if odom_topic:
             bursts = burst_fraction([m.stamp for _, m in log.messages([scan_topic])])
@@ -282,12 +290,15 @@ def map_log(
         for topic, msg in sensors.run(stream, pre.offsets):
             if isinstance(msg, TransformStamped):
                 tree.add(msg)
-            elif isinstance(msg, (Odometry, WheelState)) and odom is not None:
-                if isinstance(msg, WheelState):
-                    if wheels is None or (odo := wheels.update(msg)) is None:
-                        continue
-                    msg = odo
-                odom.add(msg.stamp, msg.pose2d)
+            elif isinstance(msg, (Odometry, WheelState, Imu)) and odom is not None:
+                if fusion is not None:
+                    for est in fusion.add_all(msg):
+                        odom.add(est.stamp, est.pose2d)
+                elif isinstance(msg, WheelState):
+                    if wheels is not None and (odo := wheels.update(msg)) is not None:
+                        odom.add(odo.stamp, odo.pose2d)
+                elif isinstance(msg, Odometry):
+                    odom.add(msg.stamp, msg.pose2d)
                 while pending and odom.last_time >= pending[0].stamp:
                     process(pending.popleft())
             elif isinstance(msg, LaserScan) and topic == scan_topic:
@@ -301,6 +312,9 @@ def map_log(
                 pending.append(msg)
                 while pending and msg.stamp - pending[0].stamp > cfg.input.odometry_wait_seconds:
                     process(pending.popleft())
+        if fusion is not None and odom is not None:
+            for est in fusion.flush():
+                odom.add(est.stamp, est.pose2d)
         while pending:
             process(pending.popleft())
         read_report = log.report
@@ -368,6 +382,12 @@ def map_log(
         "wall_seconds": wall,
         "real_time_factor": log_span / wall if wall > 0 else None,
         "messages_skipped": dict(read_report.skipped),
+        "imu_topic": imu_topic if fusion is not None else None,
+        "fusion": (
+            {"gate_rejections": fusion.gate_rejections, "skipped": fusion.skipped}
+            if fusion is not None
+            else None
+        ),
         "clock_offsets": sensor_report["clock_offsets"],
         "dropped": sensor_report["dropped"],
         "reordered": sensor_report["reordered"],

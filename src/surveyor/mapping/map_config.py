@@ -10,6 +10,7 @@ from surveyor.core.messages import EchoMode
 from surveyor.mapping.local_trajectory_builder import LocalSlamOptions
 from surveyor.mapping.odometry_lag import OdometryLagOptions
 from surveyor.mapping.pose_graph.pose_graph_2d import PoseGraphOptions
+from surveyor.odometry.fusion_config import FusionConfig
 from surveyor.odometry.wheel_params import WheelParams
 from surveyor.sensors.sensor_pipeline import SensorOptions
 from surveyor.sensors.virtual_imu import VirtualImuOptions
@@ -42,6 +43,10 @@ class InputOptions(BaseModel):
     # Wheel geometry for logs with encoder ticks or speed+steering but no odometry topic;
     # default: what the reader knows of its robot (rover .dat), else the simulator's robot.
     wheels: WheelParams | None = None
+    # Logs with an IMU: fuse it with the wheel odometry (odometry.fused_odometer) for the
+    # pose extrapolator.
+    fuse_imu: bool = True
+    fusion: FusionConfig = Field(default_factory=FusionConfig)
 
 
 class RangeOptions(BaseModel):

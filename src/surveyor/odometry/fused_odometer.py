@@ -11,7 +11,9 @@ It is :func:`surveyor.odometry.fuse_log.fuse_messages`'s ``fused`` trajectory, o
 time: the same :class:`~surveyor.odometry.rep105_fusion.Rep105Fusion` odom filter, the same
 adapters and the same stamp re-sorting (``input.reorder_window``), so an estimate comes out
 once that many seconds of newer stamps have arrived, and the IMU samples inside a wheel
-interval are fused with the wheel message that closes it.
+interval are fused with the wheel message that closes it. (The batch window also holds the GPS
+messages; that changes when messages leave it, and so their order only for messages later than
+the window. On the Husky and simulated logs the two give the same poses.)
 
 Virtual IMU messages (``Imu.virtual``, gravity only) are dropped before anything else sees
 them; unusable records are skipped and counted in :attr:`FusedOdometer.skipped`.

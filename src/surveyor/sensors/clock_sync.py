@@ -221,11 +221,17 @@ def _stats(s: TopicSamples, zero_s: float) -> _Stats:
     )
 
 
-def _receive_offset(st: _Stats, ref: _Stats) -> ClockOffset:
+def _receive_offset(st: _Stats, ref: _Stats, zero_s: float) -> ClockOffset:
     spread = math.hypot(st.d_spread, ref.d_spread)
     conf = 1.0 / (1.0 + spread / _RECEIVE_JITTER_SCALE_S)
     detail = f"median(stamp - receive) {st.d_median:+.6f} s, spread {spread * 1e3:.2f} ms"
-    return ClockOffset(ref.d_median - st.d_median, "receive", conf, detail=detail)
+    offset = ref.d_median - st.d_median
+    # Below this the difference is the stamps' float rounding (0.24 us at 1e9 s), not a clock;
+    # shifting by it reorders stamps that were equal (intel's scans and odometry) and SLAM on
+    # intel 250 s moved from 0.0224 to 0.0262 m on such a -0.12 us "offset".
+    if abs(offset) <= zero_s:
+        offset = 0.0
+    return ClockOffset(offset, "receive", conf, detail=detail)
 
 
 def _first_offset(st: _Stats, ref: _Stats) -> ClockOffset:
@@ -237,11 +243,11 @@ def _coarse(st: _Stats, ref: _Stats, informative: bool, opt: ClockSyncOptions) -
         return _first_offset(st, ref)
     if opt.method == "receive":
         if informative:
-            return _receive_offset(st, ref)
+            return _receive_offset(st, ref, opt.receive_zero_s)
         return ClockOffset(0.0, "receive", 0.0, detail="receive times are copies of the stamps")
     # auto / motion: the best estimate that needs no motion
     if informative:
-        return _receive_offset(st, ref)
+        return _receive_offset(st, ref, opt.receive_zero_s)
     gap = ref.first - st.first
     if abs(gap) <= opt.same_clock_tolerance_s:
         return ClockOffset(0.0, "same_clock", 0.5, detail=f"first stamps {gap:+.3f} s apart")
