@@ -7,9 +7,8 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-from surveyor.cli.common import cli_errors, console
+from surveyor.cli.common import cli_errors, console, job_progress
 from surveyor.core.config import load_config
 from surveyor.mapping.log_mapper import map_log
 from surveyor.mapping.map_config import MapConfig
@@ -42,16 +41,7 @@ def register(app: typer.Typer) -> None:
                 log = log / "sim.mcap"  # `surveyor sim` output folder
             cfg = load_config(MapConfig, config, overrides)
             t0 = time.perf_counter()
-            with Progress(
-                TextColumn("[bold]mapping"),
-                BarColumn(),
-                TextColumn("{task.completed}/{task.total} scans"),
-                TextColumn("{task.fields[rtf]}"),
-                TimeElapsedColumn(),
-                console=console,
-                disable=quiet,
-                transient=True,
-            ) as bar:
+            with job_progress("mapping", "scans", quiet) as bar:
                 task = bar.add_task("map", total=None, rtf="")
 
                 def progress(done: int, total: int, log_seconds: float) -> None:
@@ -72,5 +62,6 @@ def register(app: typer.Typer) -> None:
             )
             console.print(
                 f"map: {out / 'map.yaml'} (+ map.pgm, map.png); trajectory: "
-                f"{out / 'trajectory.tum'}; report: {out / 'report.json'}"
+                f"{out / 'trajectory.tum'} (+ scan_poses.tum, the scanner's); "
+                f"report: {out / 'report.json'}"
             )

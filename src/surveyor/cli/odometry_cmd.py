@@ -15,10 +15,9 @@ from typing import Annotated, Any
 
 import numpy as np
 import typer
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from surveyor.cli.common import cli_errors, console
+from surveyor.cli.common import cli_errors, console, job_progress
 from surveyor.core.config import dump_config, load_config
 from surveyor.core.trajectory import Trajectory
 from surveyor.eval.gps_comparison import GpsComparison, compare_estimates
@@ -168,16 +167,7 @@ def register(app: typer.Typer) -> None:
                 log = log / "sim.mcap"  # `surveyor sim` output folder
             cfg = load_config(FusionConfig, config, overrides)
             t0 = time.perf_counter()
-            with Progress(
-                TextColumn("[bold]odometry"),
-                BarColumn(),
-                TextColumn("{task.completed}/{task.total} messages"),
-                TextColumn("{task.fields[rtf]}"),
-                TimeElapsedColumn(),
-                console=console,
-                disable=quiet,
-                transient=True,
-            ) as bar:
+            with job_progress("odometry", "messages", quiet) as bar:
                 task = bar.add_task("odometry", total=None, rtf="")
 
                 def progress(done: int, total: int, log_seconds: float) -> None:

@@ -9,7 +9,6 @@ gets a local pose; only accepted scans become pose-graph nodes.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,7 +60,6 @@ class LocalSlamOptions(BaseModel):
     odometry_doubt_score_margin: float = 0.05
     prior_check_weights: tuple[float, float] | None = (1.0, 1.0)
     prior_check_margin: float = 0.5
-    prior_check_min_pull: float = 0.003  # m (and a tenth of it in rad)
 
 
 @dataclass(slots=True)
@@ -104,14 +102,6 @@ class LocalTrajectoryBuilder:
         """The pose again with a weak pull toward the prediction; taken when the scan fits
         clearly better there, i.e. when the prediction, not the geometry, held the match."""
         o = self.options
-        d = pose - prior
-        if (
-            math.hypot(d[0], d[1]) < o.prior_check_min_pull
-            and abs(d[2]) < 0.1 * o.prior_check_min_pull
-        ):
-            # The pull on the pose is proportional to this offset, so the scan's is as small:
-            # the weak match would start at a scan optimum and stay there.
-            return pose
         weak = self._weak_matcher.match(grid, pts, pose, prior_pose=prior).pose
         fit_strong = _misfit(grid, pts, pose)
         fit_weak = _misfit(grid, pts, weak)

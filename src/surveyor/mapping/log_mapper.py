@@ -78,7 +78,12 @@ class SlamSession:
         res = self.local.add_range_data(data)
         self.scan_stamps.append(res.stamp)
         self.scan_local.append(res.local_pose)
-        if self.lag_tracker is not None and np.isfinite(res.score):
+        # Only scans with odometry around them: across an odometry gap there is nothing to align.
+        if (
+            self.lag_tracker is not None
+            and np.isfinite(res.score)
+            and self.local.extrapolator.uses_odometry_at(res.stamp)
+        ):
             self.lag_tracker.add(res.stamp, float(res.local_pose[2]))
             if self.lag_tracker.due():
                 self._update_odometry_lag()
@@ -199,17 +204,25 @@ def map_log(
         tf_topics = [n for n, k in kinds.items() if k == "TransformStamped"]
         wanted = [scan_topic] + ([odom_topic] if odom_topic else []) + tf_topics
         odom = OdometryBuffer() if odom_topic else None
-        # With an IMU, the extrapolator gets wheel distance + IMU heading fused (REP 105's
-        # continuous odom → base_link filter) instead of the wheels alone.
-        imu_topic = _pick_topic(kinds, None, "Imu", path) if cfg.input.fuse_imu else None
-        fusion: FusedOdometer | None = None
-        if imu_topic is not None and odom_topic is not None:
-            fusion = FusedOdometer(cfg.input.fusion, wheels=_wheel_params(cfg, log))
-            wanted.append(imu_topic)
         bursts = 0.0
         if odom_topic:
             bursts = burst_fraction([m.stamp for _, m in log.messages([scan_topic])])
         bursty = bursts > cfg.input.burst_threshold
+        # With an IMU, the extrapolator gets wheel distance + IMU heading fused (REP 105's
+        # continuous odom → base_link filter) instead of the wheels alone — not when stamps are
+        # delivery times: the filter then gates half the wheel steps away (intel + a synthetic
+        # IMU: 0.022 → 0.52 m).
+        imu_topic = _pick_topic(kinds, None, "Imu", path) if cfg.input.fuse_imu else None
+        fusion: FusedOdometer | None = None
+        if imu_topic is not None and odom_topic is not None:
+            if bursty:
+                warnings.append(
+                    f"{path}: {imu_topic} is not fused with the odometry: the scan stamps come "
+                    "in bursts (delivery times), which the filter cannot use"
+                )
+            else:
+                fusion = FusedOdometer(cfg.input.fusion, wheels=_wheel_params(cfg, log))
+                wanted.append(imu_topic)
         use_odometry_constraints = (
             not bursty
             if cfg.input.odometry_constraints == "auto"
@@ -280,9 +293,10 @@ def map_log(
 
         scans_read = 0
         sensors = SensorPipeline(cfg.sensors.resolved(kinds).model_copy(update={"topics": wanted}))
-        pre = prescan_log(log, sensors.options)
+        # Every topic's clock is estimated (and reported), also those the map does not use.
+        pre = prescan_log(log, sensors.options.model_copy(update={"topics": None}))
         merged: MergedLog | None = None
-        if pre.needs_merge:  # a sensor clock far off: read topic by topic, merge by stamp
+        if any(pre.late.get(t, 0) for t in wanted):  # a clock far off: read topic by topic
             merged = MergedLog(lambda: open_log(path, echo=cfg.input.echo), wanted, pre.offsets)
             stream = merged.timed_messages()
         else:
@@ -322,6 +336,7 @@ def map_log(
             read_report = ReadReport(str(path))
             for r in merged.reports:
                 read_report.merge(r)
+        sensors.report.merged_by_topic = merged is not None
         sensor_report = sensors.report.to_dict()
         repairs = _repair_summary(sensor_report)
         if repairs:
