@@ -7,9 +7,9 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -36,8 +36,14 @@ from surveyor.odometry.odometry_buffer import OdometryBuffer
 from surveyor.odometry.pose_extrapolator import PoseExtrapolator
 from surveyor.odometry.wheel_odometry import WheelOdometer
 from surveyor.odometry.wheel_params import WheelParams
+from surveyor.sensors.filter_chain import FilterChain, LiveFilterChain
 from surveyor.sensors.scan_points import RangeData, scan_to_range_data
-from surveyor.sensors.sensor_pipeline import MergedLog, SensorPipeline, prescan_log
+from surveyor.sensors.sensor_pipeline import (
+    MergedLog,
+    SensorOptions,
+    SensorPipeline,
+    prescan_log,
+)
 from surveyor.sensors.stamp_quality import burst_fraction
 
 F64 = NDArray[np.float64]
@@ -135,6 +141,25 @@ class SlamSession:
         alpha = np.where(span > 0, (t - nt[prev]) / np.where(span > 0, span, 1), 0.0)
         c = se2.interpolate(corr[prev], corr[nxt], np.clip(alpha, 0, 1))
         return Trajectory.from_se2(t, se2.compose(c, local))
+
+
+def _scan_filter(opt: SensorOptions) -> FilterChain | LiveFilterChain | None:
+    if opt.filters_file:
+        return LiveFilterChain(opt.filters_file)
+    return FilterChain(opt.filters) if opt.filters.filters else None
+
+
+def _filter_scan(
+    chain: FilterChain | LiveFilterChain, scan: LaserScan, removed: Counter[str]
+) -> LaserScan:
+    """The scan with the beams the filters remove turned into no-returns (NaN)."""
+    res = chain.apply_scan(scan)
+    for name, n in res.stats.removed:
+        removed[name] += n
+    keep = np.flatnonzero(scan.valid_mask())[res.stats.kept]
+    ranges = np.full_like(scan.ranges, np.nan)
+    ranges[keep] = scan.ranges[keep]
+    return replace(scan, ranges=ranges)
 
 
 def _repair_summary(rep: dict[str, Any]) -> str:
@@ -273,8 +298,13 @@ def map_log(
 
         scan_mounts: list[F64] = []  # the scanner's pose on the robot, per scan
 
+        scan_filter = _scan_filter(cfg.sensors)
+        filtered: Counter[str] = Counter()
+
         def process(scan: LaserScan) -> None:
             nonlocal done, first_stamp
+            if scan_filter is not None:
+                scan = _filter_scan(scan_filter, scan, filtered)
             if first_stamp is None:
                 first_stamp = scan.stamp
             mount = sensor_pose(scan.frame_id, scan.stamp)
@@ -403,6 +433,7 @@ def map_log(
             if fusion is not None
             else None
         ),
+        "points_filtered": dict(filtered),
         "clock_offsets": sensor_report["clock_offsets"],
         "dropped": sensor_report["dropped"],
         "reordered": sensor_report["reordered"],

@@ -40,6 +40,7 @@ from surveyor.sensors.clock_sync import (
     estimate_clock_offsets,
 )
 from surveyor.sensors.field_repair import FieldRepair, RepairOptions
+from surveyor.sensors.filter_chain import FilterChainOptions
 from surveyor.sensors.ordered_dispatch import DispatchOptions, OrderedDispatcher
 from surveyor.sensors.virtual_imu import DEFAULT_TOPIC, VirtualImu, VirtualImuOptions
 
@@ -57,6 +58,10 @@ class SensorOptions(BaseModel):
     repair: RepairOptions = Field(default_factory=RepairOptions)
     virtual_imu: VirtualImuOptions = Field(default_factory=VirtualImuOptions)
     topics: list[str] | None = Field(None, description="topics to process; default: all read")
+    # Point filters on each scan (sensor frame) before mapping; with ``filters_file`` they are
+    # read from that YAML (its ``filters:`` list) and re-read whenever it changes during a run.
+    filters: FilterChainOptions = Field(default_factory=FilterChainOptions)
+    filters_file: str | None = None
 
     def resolved(self, kinds: Mapping[str, str]) -> SensorOptions:
         """A copy with the defaults that depend on the log filled in from ``topic -> kind``."""
