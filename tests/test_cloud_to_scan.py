@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from pydantic import ValidationError
 
@@ -25,6 +25,7 @@ point = st.tuples(beam, st.floats(-0.45, 0.45), st.floats(0.05, 40.0), st.floats
     st.floats(0.0, 1.0),
     st.floats(5.0, 50.0),
 )
+@example([(0, 0.0, 1.0, 0.0), (1, 0.0, 19.0, 0.0)], 0.0, 0.0, 0.0, 19.0)  # a point on range_max
 def test_virtual_ranges_are_the_minimum_range_per_beam(pts, z_lo, dz, r_min, r_max):
     opt = VirtualScanOptions(
         z_min=z_lo, z_max=z_lo + dz, angle_increment=math.pi / 180, range_min=r_min, range_max=r_max
@@ -36,6 +37,13 @@ def test_virtual_ranges_are_the_minimum_range_per_beam(pts, z_lo, dz, r_min, r_m
     z = np.array([p[3] for p in pts])
     ang = opt.angle_min + (beams + off) * opt.angle_increment
     cloud = np.column_stack([r * np.cos(ang), r * np.sin(ang), z]) if pts else np.zeros((0, 3))
+    if pts:
+        # A point on a range bound to the last bit is in or out by rounding (the kernel compares
+        # squared ranges): leave those out of a test about the per-beam minimum.
+        rr0 = np.hypot(cloud[:, 0], cloud[:, 1])
+        clear = (np.abs(rr0 - r_max) > 1e-9 * r_max) & (np.abs(rr0 - r_min) > 1e-9)
+        cloud, beams, z = cloud[clear], beams[clear], z[clear]
+        pts = [p for p, c in zip(pts, clear, strict=True) if c]
     ranges, idx = points_to_ranges(cloud, opt)
     # Reference built from how the points were made, not from the binning formula.
     rr = np.hypot(cloud[:, 0], cloud[:, 1])
