@@ -378,7 +378,8 @@ def map_log(
         )
     if not session.scan_stamps:
         raise InputError(str(path), f"no usable scans on {scan_topic}")
-    if odom is not None and odom.time_offset != 0.0 and session.lag_tracker is not None:
+    # Worth a warning from 20 ms on; below that it is within a scan-matching step of zero.
+    if odom is not None and abs(odom.time_offset) >= 0.02 and session.lag_tracker is not None:
         warnings.append(
             f"{path}: the odometry on {odom_topic} lags the scans by {odom.time_offset:+.3f} s "
             "(estimated from the matched scans); its stamps were shifted by that much"
