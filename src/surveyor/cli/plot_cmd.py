@@ -39,14 +39,7 @@ def log_odometry(path: Path, topic: str | None = None) -> Trajectory:
                 raise InputError(str(path), "no Odometry or WheelState topic")
         if kinds.get(topic) != "WheelState":
             return trajectory_from_topic(path, topic)
-        geometry = getattr(log, "wheel_geometry", None)  # readers that know their robot
-        params = WheelParams()
-        if geometry:
-            params = WheelParams(
-                wheel_radius=geometry["wheel_radius"],
-                half_track=geometry["half_axle"],
-                ticks_per_rev=int(geometry["ticks_per_rev"]),
-            )
+        params = WheelParams.of_reader(log)
         states = [m for _, m in log.messages([topic]) if isinstance(m, WheelState)]
     stamps, poses = integrate_wheel_states(states, params)
     if len(stamps) == 0:

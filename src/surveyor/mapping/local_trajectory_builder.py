@@ -58,6 +58,9 @@ class LocalSlamOptions(BaseModel):
     # if its score is higher by the margin.
     odometry_doubt_distance: float = 0.05
     odometry_doubt_score_margin: float = 0.05
+    # After the least-squares match, match again with these weak (translation, rotation) prior
+    # weights and keep that pose when its misfit is lower by this fraction: the prediction,
+    # not the scan, was holding the pose (None: no second match).
     prior_check_weights: tuple[float, float] | None = (1.0, 1.0)
     prior_check_margin: float = 0.5
 

@@ -176,16 +176,7 @@ def _repair_summary(rep: dict[str, Any]) -> str:
 
 
 def _wheel_params(cfg: MapConfig, log: object) -> WheelParams:
-    if cfg.input.wheels is not None:
-        return cfg.input.wheels
-    geometry = getattr(log, "wheel_geometry", None)  # readers that know their robot
-    if geometry:
-        return WheelParams(
-            wheel_radius=geometry["wheel_radius"],
-            half_track=geometry["half_axle"],
-            ticks_per_rev=int(geometry["ticks_per_rev"]),
-        )
-    return WheelParams()
+    return cfg.input.wheels if cfg.input.wheels is not None else WheelParams.of_reader(log)
 
 
 def _pick_topic(kinds: dict[str, str], wanted: str | None, kind: str, path: Path) -> str | None:

@@ -88,7 +88,6 @@ class OdometryLagTracker:
         self._since = 0
         self.latest: LagEstimate | None = None
         self.adopted: LagEstimate | None = None  # the estimate behind the lag in use
-        self.changes = 0
 
     def add(self, stamp: float, heading: float) -> None:
         self._t.append(stamp)
@@ -114,7 +113,6 @@ class OdometryLagTracker:
             return None
         self.latest = est
         if est.lag != current and est.confidence >= self.options.min_improvement:
-            self.changes += 1
             self.adopted = est
             return est.lag
         return None

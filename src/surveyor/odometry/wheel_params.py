@@ -8,6 +8,7 @@ simulated log integrates without configuration.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Protocol
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -58,12 +59,24 @@ class WheelParams(BaseModel):
         )
 
     @classmethod
+    def from_geometry(cls, geometry: Mapping[str, float]) -> WheelParams:
+        """From a reader's ``wheel_geometry`` (``wheel_radius``, ``half_axle``,
+        ``ticks_per_rev``), as the rover reader publishes it."""
+        return cls(
+            wheel_radius=geometry["wheel_radius"],
+            half_track=geometry["half_axle"],
+            ticks_per_rev=int(geometry["ticks_per_rev"]),
+        )
+
+    @classmethod
+    def of_reader(cls, reader: object) -> WheelParams:
+        """The robot the reader knows (``wheel_geometry``), else the simulator's defaults."""
+        geometry = getattr(reader, "wheel_geometry", None)
+        return cls.from_geometry(geometry) if geometry else cls()
+
+    @classmethod
     def rover(cls) -> WheelParams:
         """BreezySLAM's rover (``io.rover_dat.ROVER_WHEELS``: 2000 ticks/rev, r 0.077 m)."""
         from surveyor.io.rover_dat import ROVER_WHEELS
 
-        return cls(
-            wheel_radius=ROVER_WHEELS["wheel_radius"],
-            half_track=ROVER_WHEELS["half_axle"],
-            ticks_per_rev=int(ROVER_WHEELS["ticks_per_rev"]),
-        )
+        return cls.from_geometry(ROVER_WHEELS)
