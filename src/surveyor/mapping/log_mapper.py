@@ -412,6 +412,7 @@ def map_log(
         "constraints": len(g.constraints),
         "loop_closure_constraints": g.num_loop_closures,
         "loop_closure_searches": g.builder.searched,
+        "loop_closure_mean_window_m": g.builder.window_sum / max(g.builder.searched, 1),
         "optimizations": len(g.optimization_seconds),
         "optimization_seconds_total": float(sum(g.optimization_seconds)),
         "final_optimization_seconds": final_seconds,

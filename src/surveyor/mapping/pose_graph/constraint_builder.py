@@ -72,6 +72,7 @@ class ConstraintBuilder:
         self.refiner = LeastSquaresMatcher(options.least_squares)
         self.searched = 0
         self.found = 0
+        self.window_sum = 0.0  # linear half-widths of the windowed searches, for the report
 
     def _matcher(self, submap_id: int, submap: Submap) -> BranchAndBoundMatcher:
         m = self._matchers.get(submap_id)
@@ -89,16 +90,26 @@ class ConstraintBuilder:
         return sampler.pulse()
 
     def match(
-        self, submap_id: int, submap: Submap, points: F64, relative_guess: F64, full: bool = False
+        self,
+        submap_id: int,
+        submap: Submap,
+        points: F64,
+        relative_guess: F64,
+        full: bool = False,
+        window: tuple[float, float] | None = None,
     ) -> Match | None:
-        """Search for ``points`` (tracking frame) near ``relative_guess`` (node in submap frame)."""
+        """Search for ``points`` (tracking frame) near ``relative_guess`` (node in submap frame);
+        ``window`` = (linear, angular) half-widths instead of the matcher's own."""
         self.searched += 1
         matcher = self._matcher(submap_id, submap)
         in_grid = se2.compose(submap.local_pose, relative_guess)
         if full:
             res = matcher.match_full_submap(points, self.options.fast_correlative.global_min_score)
         else:
-            res = matcher.match(points, in_grid, self.options.min_score)
+            lin, ang = window if window is not None else (None, None)
+            if lin is not None:
+                self.window_sum += lin
+            res = matcher.match(points, in_grid, self.options.min_score, lin, ang)
         if res is None:
             return None
         refined = self.refiner.match(submap.grid, points, res.pose, prior_pose=res.pose).pose

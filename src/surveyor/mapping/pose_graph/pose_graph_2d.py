@@ -22,6 +22,12 @@ from surveyor.mapping.pose_graph.constraint_builder import (
     ConstraintBuilder,
     ConstraintBuilderOptions,
 )
+from surveyor.mapping.pose_graph.search_distance import (
+    GraphDistances,
+    SearchWindowOptions,
+    saturation_distance,
+    window_for,
+)
 from surveyor.mapping.pose_graph.spa_solver import PoseGraph2D, SolverOptions, solve
 from surveyor.mapping.submaps import Submap
 from surveyor.sensors.point_filters import AdaptiveVoxelFilterOptions, adaptive_voxel_filter
@@ -45,6 +51,8 @@ class PoseGraphOptions(BaseModel):
     loop_closure_agreement_rotation: float = float(np.radians(3.0))
     loop_closure_sure_score: float = 0.8
     constraint_builder: ConstraintBuilderOptions = Field(default_factory=ConstraintBuilderOptions)
+    # Search windows sized by how far node and submap are apart in the graph (ours).
+    search_window: SearchWindowOptions = Field(default_factory=SearchWindowOptions)
     matcher_translation_weight: float = 5e2
     matcher_rotation_weight: float = 1.6e3
     local_slam_pose_translation_weight: float = 1e5
@@ -62,7 +70,9 @@ class PoseGraphOptions(BaseModel):
             max_length=0.9, min_num_points=100, max_range=50.0
         )
     )
-    solver: SolverOptions = Field(default_factory=SolverOptions)
+    # Periodic solves start from the previous optimum and are followed by more of them; a few LM
+    # steps suffice (4 vs 50: same accuracy on intel/aces/fr079, optimization 42 s → 20 s on intel).
+    solver: SolverOptions = Field(default_factory=lambda: SolverOptions(max_iterations=4))
     final_solver: SolverOptions = Field(default_factory=lambda: SolverOptions(max_iterations=200))
 
 
@@ -106,6 +116,12 @@ class PoseGraph:
         self.odometry_constraints_gated = 0  # in the latest problem built
         self._finished_checked: set[int] = set()
         self._pending: dict[int, list[tuple[Constraint, F64]]] = {}
+        fc = options.constraint_builder.fast_correlative
+        self._max_window = (fc.linear_search_window, fc.angular_search_window)
+        self.distances = GraphDistances(
+            saturation_distance(options.search_window, *self._max_window)
+        )
+        self._ties: list[tuple[int, int]] = []  # (node, submap) loop closures already optimized
 
     # --- frames -----------------------------------------------------------------------------
     def local_to_global(self) -> F64:
@@ -138,6 +154,8 @@ class PoseGraph:
         glob = se2.compose(self.local_to_global(), local_pose)
         node_id = len(self.nodes)
         submap_ids = [self._submap_index(s) for s in inserted_into]
+        prev = self.nodes[-1].local_pose if self.nodes else local_pose
+        self.distances.add_node(float(np.hypot(*(local_pose[:2] - prev[:2]))))
         self.nodes.append(
             Node(
                 stamp,
@@ -187,6 +205,7 @@ class PoseGraph:
         if sid in self._finished_checked:
             return
         self._finished_checked.add(sid)
+        self._refresh_distances()
         entry = self.submaps[sid]
         members = np.zeros(len(self.nodes), dtype=bool)
         members[entry.node_ids] = True
@@ -213,13 +232,35 @@ class PoseGraph:
         d = np.linalg.norm(node_poses[:, :2] - submap_poses[:, :2], axis=1)
         return np.flatnonzero(d <= self.options.constraint_builder.max_constraint_distance)
 
+    def _anchors(self) -> dict[int, int]:
+        """Finished submap → its middle node (where the submap sits on the trajectory)."""
+        return {
+            k: e.node_ids[len(e.node_ids) // 2]
+            for k, e in enumerate(self.submaps)
+            if e.submap.finished and e.node_ids
+        }
+
+    def _refresh_distances(self) -> None:
+        if self.options.search_window.adaptive:
+            self.distances.refresh(self._anchors(), self._ties)
+
+    def search_window(self, sid: int, nid: int) -> tuple[float, float]:
+        """(linear, angular) half-widths of the loop-closure search of node ``nid`` in ``sid``."""
+        ids = self.submaps[sid].node_ids
+        if not self.options.search_window.adaptive or not ids:
+            return self._max_window
+        d = self.distances.distance(nid, sid, ids[len(ids) // 2])
+        return window_for(d, self.options.search_window, *self._max_window)
+
     def _try_constraint(self, sid: int, nid: int, sampled: bool = True) -> None:
         if sampled and not self.builder.sample(sid):
             return
         entry = self.submaps[sid]
         node = self.nodes[nid]
         guess = se2.between(entry.global_pose, node.global_pose)
-        m = self.builder.match(sid, entry.submap, node.loop_points, guess)
+        m = self.builder.match(
+            sid, entry.submap, node.loop_points, guess, window=self.search_window(sid, nid)
+        )
         if m is None:
             return
         cb = self.options.constraint_builder
@@ -340,6 +381,24 @@ class PoseGraph:
         for k, n in enumerate(self.nodes):
             n.global_pose = g.poses[n_sub + k].copy()
         self.optimization_seconds.append(time.perf_counter() - t0)
+        self._ties = self._honoured_loop_closures()
+        self._refresh_distances()
+
+    def _honoured_loop_closures(self) -> list[tuple[int, int]]:
+        """(node, submap) loop closures the optimized poses satisfy to well within the smallest
+        search window: only those may shrink later windows (a periodic solve that stopped short
+        of a big correction must not)."""
+        lc = [c for c in self.constraints if c.loop_closure]
+        if not lc:
+            return []
+        sub = np.array([self.submaps[c.submap_id].global_pose for c in lc])
+        node = np.array([self.nodes[c.node_id].global_pose for c in lc])
+        err = se2.between(np.array([c.relative for c in lc]), se2.between(sub, node))
+        w = self.options.search_window
+        ok = (np.hypot(err[:, 0], err[:, 1]) <= 0.5 * w.min_linear) & (
+            np.abs(err[:, 2]) <= 0.5 * w.min_angular
+        )
+        return [(c.node_id, c.submap_id) for c, k in zip(lc, ok, strict=True) if k]
 
     @property
     def num_loop_closures(self) -> int:

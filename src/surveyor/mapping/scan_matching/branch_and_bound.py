@@ -145,16 +145,24 @@ class BranchAndBoundMatcher:
         self.max_heap = _MAX_HEAP  # tests lower it to exercise the depth-first fallback
 
     def match(
-        self, points: F64, initial_pose: F64, min_score: float | None = None
+        self,
+        points: F64,
+        initial_pose: F64,
+        min_score: float | None = None,
+        linear_window: float | None = None,
+        angular_window: float | None = None,
     ) -> BranchAndBoundResult | None:
-        """Best pose within the local window around ``initial_pose``; None below min_score."""
+        """Best pose within the local window around ``initial_pose``; None below min_score.
+
+        ``linear_window`` / ``angular_window`` override the options' half-widths for this call.
+        """
         o = self.options
         pts = np.asarray(points, dtype=np.float64)[:, :2]
         window = make_search_window(
             pts,
             self.grids.resolution,
-            o.linear_search_window,
-            o.angular_search_window,
+            o.linear_search_window if linear_window is None else linear_window,
+            o.angular_search_window if angular_window is None else angular_window,
             o.angular_step_range_quantile,
         )
         return self._search(
