@@ -5,10 +5,18 @@ Per scan: predict the pose (odometry or past motion), voxel-filter the returns, 
 the real-time correlative matcher around the prediction, refine with the least-squares matcher,
 and — when the motion filter accepts the scan — insert it into both active submaps. Every scan
 gets a local pose; only accepted scans become pose-graph nodes.
+
+:meth:`LocalTrajectoryBuilder.add_scan` is the entry for a stream of scans: it levels each scan
+by the IMU's tilt when there is a gravity estimator (mapping.gravity_alignment) and, with
+``num_accumulated_range_data`` > 1, merges that many consecutive scans before matching
+(mapping.range_data_accumulator); the scans merged before the last one get their poses from the
+match of the merged scan moved by the predicted motion between them.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,8 +24,10 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
 from surveyor.core import se2
+from surveyor.mapping.gravity_alignment import GravityEstimator
 from surveyor.mapping.motion_filter import MotionFilter, MotionFilterOptions
 from surveyor.mapping.probability_grid import ProbabilityGrid
+from surveyor.mapping.range_data_accumulator import AccumulatedRangeData, RangeDataAccumulator
 from surveyor.mapping.scan_matching.least_squares import (
     LeastSquaresMatcher,
     LeastSquaresOptions,
@@ -37,6 +47,25 @@ from surveyor.sensors.point_filters import (
 from surveyor.sensors.scan_points import RangeData
 
 F64 = NDArray[np.float64]
+
+
+class WithoutOdometryOptions(BaseModel):
+    """Matching of scans that no odometry covers.
+
+    Measured on 150 s of intel around an in-place turn, odometry removed (laser-only): the
+    defaults for odometry-covered scans give 0.44 m mean relation error; half of the last motion
+    as the prediction, weights 1/1, a ±0.3 m / ±30° correlative window give 0.022 m (0.020 m
+    with odometry). The stamps there are delivery times, so consecutive scans zigzag by up to
+    20° and repeating the last motion overshoots.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    enabled: bool = True
+    prediction_damping: float = Field(0.5, ge=0.0, le=1.0)
+    linear_search_window: float = Field(0.3, ge=0.0)
+    angular_search_window: float = Field(math.radians(30.0), ge=0.0, le=math.pi)
+    translation_weight: float = Field(1.0, ge=0.0)
+    rotation_weight: float = Field(1.0, ge=0.0)
 
 
 class LocalSlamOptions(BaseModel):
@@ -63,6 +92,23 @@ class LocalSlamOptions(BaseModel):
     # not the scan, was holding the pose (None: no second match).
     prior_check_weights: tuple[float, float] | None = (1.0, 1.0)
     prior_check_margin: float = 0.5
+    # Scans no odometry covers (laser-only logs, odometry gaps): the pose-only prediction is
+    # much poorer, so search wider and pull less toward it.
+    without_odometry: WithoutOdometryOptions = Field(
+        default_factory=lambda: WithoutOdometryOptions()
+    )
+    # Consecutive scans merged into one before matching (Cartographer's option of this name):
+    # for scanners that publish a revolution in parts, or too few points per message. 1: none.
+    num_accumulated_range_data: int = Field(1, ge=1)
+    # Logs with an IMU: level each scan by the IMU's tilt before matching and insertion
+    # (mapping.gravity_alignment). On by default, as Cartographer with use_imu_data: on the
+    # simulated level worlds the estimate stays near 0.5° (3.6° while the robot first speeds
+    # up), ranges change by < 0.2 %, and ATE does not suffer (office 3.7 mm either way, loop
+    # 8.9 → 8.5 mm); a robot pitched 8.6° maps at 10 mm with it, 34 mm without.
+    use_imu_gravity_alignment: bool = True
+    # Seconds; the complementary filter's tilt correction toward the accelerometer (used when
+    # the IMU reports no orientation). Long, so accelerating and braking barely tip it.
+    imu_gravity_time_constant: float = Field(10.0, gt=0.0)
 
 
 @dataclass(slots=True)
@@ -76,13 +122,40 @@ class LocalResult:
 
 
 class LocalTrajectoryBuilder:
-    def __init__(self, options: LocalSlamOptions, extrapolator: PoseExtrapolator) -> None:
+    def __init__(
+        self,
+        options: LocalSlamOptions,
+        extrapolator: PoseExtrapolator,
+        gravity: GravityEstimator | None = None,
+    ) -> None:
         self.options = options
         self.extrapolator = extrapolator
+        self.gravity = gravity
+        self.accumulator = RangeDataAccumulator(options.num_accumulated_range_data)
+        self._last_match: tuple[float, F64] | None = None
+        self._match_motion: tuple[float, F64] | None = None  # (Δt, motion) of the last two
         self.submaps = ActiveSubmaps(options.submaps)
         self.motion_filter = MotionFilter(options.motion_filter)
         self.correlative = RealTimeCorrelativeMatcher(options.real_time_correlative)
         self.least_squares = LeastSquaresMatcher(options.least_squares)
+        wo = options.without_odometry
+        self._blind_correlative = RealTimeCorrelativeMatcher(
+            options.real_time_correlative.model_copy(
+                update={
+                    "linear_search_window": wo.linear_search_window,
+                    "angular_search_window": wo.angular_search_window,
+                }
+            )
+        )
+        self._blind_least_squares = LeastSquaresMatcher(
+            options.least_squares.model_copy(
+                update={
+                    "translation_weight": wo.translation_weight,
+                    "rotation_weight": wo.rotation_weight,
+                }
+            )
+        )
+        self.scans_without_odometry = 0
         self.num_scans = 0
         self.odometry_overruled = 0  # scans whose odometry prediction lost to the pose-only one
         self.prior_overruled = 0
@@ -113,22 +186,80 @@ class LocalTrajectoryBuilder:
             return weak
         return pose
 
-    def add_range_data(self, data: RangeData) -> LocalResult:
+    def add_scan(self, data: RangeData) -> list[LocalResult]:
+        """One scan of the stream; returns the results of the scans it completes (none while
+        accumulating), oldest first, one per input scan."""
+        if self.gravity is not None:
+            data = self.gravity.level(data)
+        if self.options.num_accumulated_range_data == 1:
+            return [self.add_range_data(data)]
+        if not self.accumulator.add(data):
+            return []
+        return self.flush()
+
+    def flush(self) -> list[LocalResult]:
+        """Match what is accumulated, even fewer scans than asked (the end of a log)."""
+        acc = self.accumulator.take(self._relative_motion)
+        return [] if acc is None else self._add_accumulated(acc)
+
+    def _add_accumulated(self, acc: AccumulatedRangeData) -> list[LocalResult]:
+        parts = acc.parts if len(acc.parts) > 1 else None
+        res = self.add_range_data(acc.merged, parts)
+        empty = np.zeros((0, 2))
+        out = [
+            LocalResult(src.stamp, se2.compose(res.local_pose, rel), empty, src, [], math.nan)
+            for src, rel in zip(acc.sources[:-1], acc.part_poses[:-1], strict=True)
+        ]
+        out.append(res)
+        return out
+
+    def _relative_motion(self, t_part: float, t_last: float) -> F64:
+        """The tracking frame at ``t_part`` as a pose in the one at ``t_last``: from odometry,
+        as the extrapolator predicts; else the last matched motion at its rate."""
+        e = self.extrapolator
+        a, b = e.odometry_at(t_part), e.odometry_at(t_last)
+        if a is not None and b is not None:
+            return se2.between(b, a)
+        if self._match_motion is None or self._match_motion[0] <= 0:
+            return np.zeros(3)
+        dt, motion = self._match_motion
+        return motion * ((t_part - t_last) / dt)
+
+    def _record_pose(self, stamp: float, pose: F64) -> None:
+        self.extrapolator.add_pose(stamp, pose)
+        if self._last_match is not None:
+            t0, p0 = self._last_match
+            self._match_motion = (stamp - t0, se2.between(p0, pose))
+        self._last_match = (stamp, pose)
+
+    def add_range_data(
+        self, data: RangeData, parts: Sequence[RangeData] | None = None
+    ) -> LocalResult:
+        """Match and insert one range data; ``parts`` (accumulated scans, in ``data``'s frame)
+        are inserted each from its own origin instead of ``data`` as one."""
         o = self.options
         pts = voxel_filter(data.hits, o.voxel_filter_size)
         pts = adaptive_voxel_filter(pts, o.adaptive_voxel_filter)
-        predicted = self.extrapolator.predict(data.stamp)
+        wo = o.without_odometry
+        blind = wo.enabled and not self.extrapolator.uses_odometry_at(data.stamp)
+        if blind:
+            self.scans_without_odometry += 1
+            predicted = self.extrapolator.predict_from_poses(wo.prediction_damping)
+        else:
+            predicted = self.extrapolator.predict(data.stamp)
+        correlative = self._blind_correlative if blind else self.correlative
+        least_squares = self._blind_least_squares if blind else self.least_squares
         pose = predicted
         score = float("nan")
         submap = self.submaps.matching_submap
         if len(pts) == 0:
             # Nothing to match or insert; the scan still gets a (predicted) pose.
-            self.extrapolator.add_pose(data.stamp, pose)
+            self._record_pose(data.stamp, pose)
             return LocalResult(data.stamp, pose, pts, data, [], score)
         if submap is not None and submap.num_range_data > 0:
             initial = predicted
             if o.use_online_correlative_scan_matching:
-                res = self.correlative.match(submap.grid, pts, predicted)
+                res = correlative.match(submap.grid, pts, predicted)
                 alt = self._pose_only_hypothesis(data.stamp, predicted)
                 if alt is not None:
                     res_alt = self.correlative.match(submap.grid, pts, alt)
@@ -139,17 +270,30 @@ class LocalTrajectoryBuilder:
             # As Cartographer: translation pulled toward the prediction, rotation toward the
             # correlative result (the correlative search is only good to about one cell).
             prior = np.array([predicted[0], predicted[1], initial[2]])
-            pose = self.least_squares.match(submap.grid, pts, initial, prior_pose=prior).pose
-            if o.prior_check_weights is not None:
+            pose = least_squares.match(submap.grid, pts, initial, prior_pose=prior).pose
+            # Blind matching already pulls weakly: a second weak match would repeat it.
+            if o.prior_check_weights is not None and not blind:
                 pose = self._check_prior(submap.grid, pts, pose, prior)
-        self.extrapolator.add_pose(data.stamp, pose)
+        self._record_pose(data.stamp, pose)
         self.num_scans += 1
         inserted: list[Submap] = []
         if not self.motion_filter.is_similar(data.stamp, pose):
-            hits = se2.transform_points(pose, data.hits)
-            misses = se2.transform_points(pose, data.misses)
-            origin = se2.transform_points(pose, data.origin[None, :])[0]
-            inserted = self.submaps.insert(hits, origin, misses)
+            if parts is None:
+                hits = se2.transform_points(pose, data.hits)
+                misses = se2.transform_points(pose, data.misses)
+                origin = se2.transform_points(pose, data.origin[None, :])[0]
+                inserted = self.submaps.insert(hits, origin, misses)
+            else:
+                inserted = self.submaps.insert_parts(
+                    [
+                        (
+                            se2.transform_points(pose, p.hits),
+                            se2.transform_points(pose, p.origin[None, :])[0],
+                            se2.transform_points(pose, p.misses),
+                        )
+                        for p in parts
+                    ]
+                )
         return LocalResult(data.stamp, pose, pts, data, inserted, score)
 
 

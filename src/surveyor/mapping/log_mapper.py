@@ -26,6 +26,7 @@ from surveyor.io.log_reader import open_log, timed_messages
 from surveyor.io.map_files import OccupancyMap, write_map, write_png
 from surveyor.io.read_report import ReadReport
 from surveyor.io.tum import write_tum
+from surveyor.mapping.gravity_alignment import GravityEstimator
 from surveyor.mapping.local_trajectory_builder import LocalResult, LocalTrajectoryBuilder
 from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.map_render import render_grid
@@ -61,12 +62,18 @@ class SlamSession:
     """Local + global SLAM over a stream of range data (no I/O)."""
 
     def __init__(
-        self, config: MapConfig, odometry: OdometryBuffer | None, odometry_constraints: bool = True
+        self,
+        config: MapConfig,
+        odometry: OdometryBuffer | None,
+        odometry_constraints: bool = True,
+        gravity: GravityEstimator | None = None,
     ) -> None:
         self.config = config
         self.odometry = odometry
         self.odometry_constraints = odometry_constraints
-        self.local = LocalTrajectoryBuilder(config.local_slam, PoseExtrapolator(odometry))
+        self.local = LocalTrajectoryBuilder(
+            config.local_slam, PoseExtrapolator(odometry), gravity=gravity
+        )
         self.graph = PoseGraph(config.pose_graph)
         self.scan_stamps: list[float] = []
         self.scan_local: list[F64] = []
@@ -80,8 +87,21 @@ class SlamSession:
             else:
                 odometry.time_offset = float(offset)
 
-    def add(self, data: RangeData) -> LocalResult:
-        res = self.local.add_range_data(data)
+    def add(self, data: RangeData) -> list[LocalResult]:
+        """One scan; returns the results it completes (accumulated scans come out together)."""
+        results = self.local.add_scan(data)
+        for res in results:
+            self._record(res)
+        return results
+
+    def flush(self) -> list[LocalResult]:
+        """Match the scans still accumulating (the end of the log)."""
+        results = self.local.flush()
+        for res in results:
+            self._record(res)
+        return results
+
+    def _record(self, res: LocalResult) -> None:
         self.scan_stamps.append(res.stamp)
         self.scan_local.append(res.local_pose)
         # Only scans with odometry around them: across an odometry gap there is nothing to align.
@@ -100,9 +120,8 @@ class SlamSession:
             self.graph.add_node(
                 res.stamp, res.local_pose, res.matched_points, res.inserted_into, odom
             )
-            self.node_scans.append(data)
+            self.node_scans.append(res.range_data)
         self.scan_last_node.append(len(self.graph.nodes) - 1)
-        return res
 
     def _update_odometry_lag(self) -> None:
         assert self.lag_tracker is not None and self.odometry is not None
@@ -119,6 +138,7 @@ class SlamSession:
                     node.odometry = pose
 
     def finish(self) -> None:
+        self.flush()
         g = self.graph
         g.search_unchecked_submaps()
         g.optimize(final=True)
@@ -239,6 +259,14 @@ def map_log(
             else:
                 fusion = FusedOdometer(cfg.input.fusion, wheels=_wheel_params(cfg, log))
                 wanted.append(imu_topic)
+        # Scans levelled by the IMU's tilt (mapping.gravity_alignment), with or without fusion.
+        level = cfg.local_slam.use_imu_gravity_alignment
+        gravity_topic = _pick_topic(kinds, None, "Imu", path) if level else None
+        gravity: GravityEstimator | None = None
+        if gravity_topic is not None:
+            gravity = GravityEstimator(cfg.local_slam.imu_gravity_time_constant)
+            if gravity_topic not in wanted:
+                wanted.append(gravity_topic)
         use_odometry_constraints = (
             not bursty
             if cfg.input.odometry_constraints == "auto"
@@ -262,7 +290,7 @@ def map_log(
                 + ("" if use_odometry_constraints else " and is left out of the pose graph")
             )
         dump_config(cfg, out / "config.yaml")  # as used, after any adaptation to the log
-        session = SlamSession(cfg, odom, use_odometry_constraints)
+        session = SlamSession(cfg, odom, use_odometry_constraints, gravity)
         tree = TransformTree(extrapolation=1.0, max_history=2000)
         pending: deque[LaserScan] = deque()
         sensor_poses: dict[str, F64] = {}
@@ -288,6 +316,22 @@ def map_log(
                 return np.zeros(3)
 
         scan_mounts: list[F64] = []  # the scanner's pose on the robot, per scan
+        imu_mounted = False
+
+        def add_gravity(msg: Imu) -> None:
+            nonlocal imu_mounted
+            assert gravity is not None
+            if not imu_mounted:  # mounted sensor: its rotation on the robot is looked up once
+                imu_mounted = True
+                try:
+                    m = tree.lookup(cfg.input.tracking_frame, msg.frame_id, msg.stamp)
+                    gravity.mount = m[:3, :3]
+                except TransformError as e:
+                    warnings.append(
+                        f"{path}: no transform {cfg.input.tracking_frame} → {msg.frame_id!r} "
+                        f"({e}); the IMU's axes are taken as the tracking frame's for leveling"
+                    )
+            gravity.add(msg)
 
         scan_filter = _scan_filter(cfg.sensors)
         filtered: Counter[str] = Counter()
@@ -323,6 +367,8 @@ def map_log(
         else:
             stream = timed_messages(log, wanted)
         for topic, msg in sensors.run(stream, pre.offsets):
+            if gravity is not None and topic == gravity_topic and isinstance(msg, Imu):
+                add_gravity(msg)  # and on to the fusion below
             if isinstance(msg, TransformStamped):
                 tree.add(msg)
             elif isinstance(msg, (Odometry, WheelState, Imu)) and odom is not None:
@@ -352,6 +398,7 @@ def map_log(
                 odom.add(est.stamp, est.pose2d)
         while pending:
             process(pending.popleft())
+        session.flush()
         read_report = log.report
         if merged is not None:
             read_report = ReadReport(str(path))
@@ -443,8 +490,18 @@ def map_log(
         ),
         "odometry_predictions_overruled": session.local.odometry_overruled,
         "prior_overruled": session.local.prior_overruled,
+        "scans_without_odometry": session.local.scans_without_odometry,
         "odometry_constraints": use_odometry_constraints if odom_topic else None,
         "scan_stamp_burst_fraction": bursts,
+        "gravity_alignment": (
+            {
+                "imu_topic": gravity_topic,
+                "imu_messages": gravity.messages,
+                "max_tilt_deg": math.degrees(gravity.max_tilt),
+            }
+            if gravity is not None
+            else None
+        ),
     }
     (out / "report.json").write_text(json.dumps(report, indent=2))
     return MappingResult(traj, report, warnings)

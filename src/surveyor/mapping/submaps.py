@@ -11,6 +11,8 @@ A submap's grid is expressed directly in the local SLAM frame (axis aligned); ``
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -83,11 +85,19 @@ class ActiveSubmaps:
 
         Returns the submaps it went into (oldest first); the first may have just finished.
         """
+        return self.insert_parts([(hits, origin, misses)])
+
+    def insert_parts(self, parts: Sequence[tuple[F64, F64, F64 | None]]) -> list[Submap]:
+        """Insert one scan made of parts ``(hits, origin, misses)``, each part's rays cast from
+        its own origin (accumulated range data); counts as one scan, the last part's origin
+        starts a new submap."""
         n = self.options.num_range_data
         if not self.submaps or self.submaps[-1].num_range_data == n:
-            self._add_submap(np.asarray(origin, dtype=np.float64)[:2])
+            self._add_submap(np.asarray(parts[-1][1], dtype=np.float64)[:2])
         for submap in self.submaps:
-            submap.insert(self.inserter, hits, origin, misses)
+            for hits, origin, misses in parts[:-1]:
+                self.inserter.insert(submap.grid, hits, origin, misses)
+            submap.insert(self.inserter, *parts[-1])
         inserted = list(self.submaps)
         if self.submaps[0].num_range_data == 2 * n:
             self.submaps[0].finish()

@@ -44,11 +44,13 @@ class PoseExtrapolator:
             return se2.compose(self._last_pose, se2.between(self._last_odom, now))
         return self.predict_from_poses()
 
-    def predict_from_poses(self) -> F64:
-        """The prediction without odometry: the last per-scan motion repeated."""
+    def predict_from_poses(self, damping: float | None = None) -> F64:
+        """The prediction without odometry: the last per-scan motion repeated, scaled by
+        ``damping`` (default: the extrapolator's own)."""
         if self._last_pose is None:
             return np.zeros(3)
-        return se2.compose(self._last_pose, self.damping * self._last_delta)
+        d = self.damping if damping is None else damping
+        return se2.compose(self._last_pose, d * self._last_delta)
 
     def add_pose(self, t: float, pose: F64) -> None:
         if self._last_pose is not None:

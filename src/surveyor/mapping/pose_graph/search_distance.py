@@ -109,9 +109,14 @@ class GraphDistances:
             rows.append(tie[:, 0])
             cols.append(tie[:, 1])
             wts.append(np.full(len(tie), 1e-9))
-        g = coo_matrix(
-            (np.concatenate(wts), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)
-        ).tocsr()
+        r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(wts)
+        # A sparse matrix sums duplicate entries; a tie parallel to a chain step must win instead.
+        lo, hi = np.minimum(r, c), np.maximum(r, c)
+        order = np.lexsort((w, hi, lo))
+        lo, hi, w = lo[order], hi[order], w[order]
+        first = np.ones(len(lo), dtype=bool)
+        first[1:] = (lo[1:] != lo[:-1]) | (hi[1:] != hi[:-1])
+        g = coo_matrix((w[first], (lo[first], hi[first])), shape=(n, n)).tocsr()
         sids = sorted(submap_anchor)
         sources = np.array([submap_anchor[s] for s in sids], dtype=np.int64)
         self._dist = dijkstra(g, directed=False, indices=sources, limit=self.limit)
