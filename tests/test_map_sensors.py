@@ -296,7 +296,8 @@ def test_late_scans_cost_no_accuracy(logs: Logs, mapped: Mapper) -> None:
 @pytest.mark.xfail(
     strict=True,
     reason="known gap (#4): during 60 s without odometry intel maps laser-only from its "
-    "delivery-time stamps; measured 0.039 m vs 0.022 m clean on this span",
+    "delivery-time stamps (scans out of capture order); measured 0.0275 m vs 0.0224 m clean "
+    "on this span (full log: 0.0246 vs 0.0221)",
 )
 def test_late_scans_and_silent_odometry_within_10_percent(mapped: Mapper) -> None:
     run, clean = mapped("perturbed"), mapped("plain")

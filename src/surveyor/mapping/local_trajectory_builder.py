@@ -64,6 +64,9 @@ class WithoutOdometryOptions(BaseModel):
     prediction_damping: float = Field(0.5, ge=0.0, le=1.0)
     linear_search_window: float = Field(0.3, ge=0.0)
     angular_search_window: float = Field(math.radians(30.0), ge=0.0, le=math.pi)
+    # Cartographer's; 2 gave 0.0222 m on the full intel 60 s gap but 0.037 m (vs 0.0275) on the
+    # 250 s span of tests/test_map_sensors.py and 0.054 (vs 0.022) on 150 s laser-only.
+    translation_delta_cost_weight: float = Field(1e-1, ge=0.0)
     translation_weight: float = Field(1.0, ge=0.0)
     rotation_weight: float = Field(1.0, ge=0.0)
 
@@ -144,6 +147,7 @@ class LocalTrajectoryBuilder:
                 update={
                     "linear_search_window": wo.linear_search_window,
                     "angular_search_window": wo.angular_search_window,
+                    "translation_delta_cost_weight": wo.translation_delta_cost_weight,
                 }
             )
         )
