@@ -62,3 +62,37 @@ def test_scans_with_odometry_keep_the_default_profile() -> None:
     assert b.scans_without_odometry == 0
     errs = _run(LocalSlamOptions(), truth, odom)
     assert errs.max() < 1.0, errs
+
+
+def _turn_with_late_scan() -> np.ndarray:
+    """Turning 5° a scan, with one scan delivered late: captured 25° of turn earlier, it comes
+    between two in order, so the motion into and out of it is -25° then +30°."""
+    heading = np.radians([0.0, 5, 10, 15, 20, 25, 30, 35, 40, 15, 45, 50, 55, 60])
+    return np.stack([np.full_like(heading, 3.7), np.full_like(heading, 2.6), heading], axis=1)
+
+
+def test_blind_profile_searches_past_a_late_scan() -> None:
+    truth = _turn_with_late_scan()
+    errs = _run(LocalSlamOptions(), truth, None)
+    assert errs.max() < 1.0, errs
+    # Around the late scan's pose alone, the next scan lies outside the ±30° window.
+    alone = LocalSlamOptions(without_odometry=WithoutOdometryOptions(skip_last_score_margin=None))
+    assert _run(alone, truth, None)[10:].max() > 5.0
+
+
+def test_prediction_skipping_the_last_pose() -> None:
+    e = PoseExtrapolator(None, damping=0.5)
+    assert e.predict_skipping_last() is None
+    for k, h in enumerate([0.0, 0.1, 0.2, -0.3]):
+        e.add_pose(float(k), np.array([k * 1.0, 0.0, h]))
+    # From the pose before the last (x=2, 0.2 rad), half its own step (1 m, 0.1 rad).
+    p = e.predict_skipping_last()
+    assert p is not None
+    np.testing.assert_allclose(p[2], 0.25)
+    np.testing.assert_allclose(
+        p[:2],
+        se2.compose(
+            np.array([2.0, 0.0, 0.2]),
+            0.5 * se2.between(np.array([1.0, 0.0, 0.1]), np.array([2.0, 0.0, 0.2])),
+        )[:2],
+    )

@@ -23,6 +23,8 @@ class PoseExtrapolator:
         self.damping = damping  # fraction of the last motion assumed to continue without odom
         self._last_pose: F64 | None = None
         self._last_delta = np.zeros(3)
+        self._prev_pose: F64 | None = None  # the pose before the last, and the motion into it
+        self._prev_delta = np.zeros(3)
         self._last_odom: F64 | None = None
         self._last_t = float("nan")
 
@@ -52,8 +54,18 @@ class PoseExtrapolator:
         d = self.damping if damping is None else damping
         return se2.compose(self._last_pose, d * self._last_delta)
 
+    def predict_skipping_last(self, damping: float | None = None) -> F64 | None:
+        """As :meth:`predict_from_poses` from the pose before the last, as if the last scan
+        had not come: delivery-time stamps put a scan captured several scans earlier between
+        two in order, and the motion into and out of it then misleads (None: no such pose)."""
+        if self._prev_pose is None:
+            return None
+        d = self.damping if damping is None else damping
+        return se2.compose(self._prev_pose, d * self._prev_delta)
+
     def add_pose(self, t: float, pose: F64) -> None:
         if self._last_pose is not None:
+            self._prev_pose, self._prev_delta = self._last_pose, self._last_delta
             self._last_delta = se2.between(self._last_pose, pose)
         self._last_pose = np.asarray(pose, dtype=np.float64).copy()
         self._last_t = t
