@@ -10,7 +10,12 @@ by odometry (Cartographer's optimization problem).
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+import threading
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,7 +33,12 @@ from surveyor.mapping.pose_graph.search_distance import (
     saturation_distance,
     window_for,
 )
-from surveyor.mapping.pose_graph.spa_solver import PoseGraph2D, SolverOptions, solve
+from surveyor.mapping.pose_graph.spa_solver import (
+    PoseGraph2D,
+    SolverOptions,
+    SolveSummary,
+    solve,
+)
 from surveyor.mapping.submaps import Submap
 from surveyor.sensors.point_filters import AdaptiveVoxelFilterOptions, adaptive_voxel_filter
 
@@ -74,6 +84,15 @@ class PoseGraphOptions(BaseModel):
     # steps suffice (4 vs 50: same accuracy on intel/aces/fr079, optimization 42 s → 20 s on intel).
     solver: SolverOptions = Field(default_factory=lambda: SolverOptions(max_iterations=4))
     final_solver: SolverOptions = Field(default_factory=lambda: SolverOptions(max_iterations=200))
+    # Periodic solves run in a worker thread while mapping goes on (the solver's numba kernels
+    # and SuperLU release the GIL). The result is applied once this many more nodes have been
+    # added, waiting for the solve if needed: at a fixed node count, never whenever the thread
+    # happens to finish, so runs stay reproducible. 0 = apply at once (same as foreground).
+    # Off by default: it only pays with a core to spare. On the shared 2-core machine, with
+    # another job running, intel took 56–70 s with it vs 55–62 s without (the worker waits for
+    # CPU, then mapping waits for the worker: 5–7 s of the 7–8 s of solving).
+    background_optimization: bool = False
+    background_apply_after_nodes: int = Field(30, ge=0)
 
 
 @dataclass(slots=True)
@@ -90,6 +109,31 @@ class SubmapEntry:
     submap: Submap
     global_pose: F64
     node_ids: list[int] = field(default_factory=list)
+
+
+@dataclass(slots=True)
+class _BackgroundSolve:
+    """A periodic solve running on a snapshot of the graph."""
+
+    future: Future[tuple[SolveSummary, float]]  # summary and the solve's CPU seconds
+    problem: PoseGraph2D  # its poses become the optimized ones
+    num_submaps: int  # submaps and nodes in the snapshot
+    num_nodes: int
+    newest_node_pose: F64  # global pose of the snapshot's newest node before the solve
+    apply_at: int  # node count at which the result is applied
+    build_seconds: float  # main-thread time spent building the snapshot
+
+
+def _timed_solve(problem: PoseGraph2D, options: SolverOptions) -> tuple[SolveSummary, float]:
+    """The worker thread's job. It runs at the lowest CPU priority: on a machine with a spare
+    core it gets that core, on a busy one it does not slow mapping down, and once mapping waits
+    for it (the main thread blocks) it has mapping's core."""
+    if sys.platform.startswith("linux"):  # where a thread id sets that thread's niceness
+        with contextlib.suppress(OSError):
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
+    t0 = time.thread_time()
+    summary = solve(problem, options)
+    return summary, time.thread_time() - t0
 
 
 @dataclass(slots=True)
@@ -111,7 +155,13 @@ class PoseGraph:
         self._submap_ids: dict[int, int] = {}  # id(Submap) → index
         self.constraints: list[Constraint] = []
         self.builder = ConstraintBuilder(options.constraint_builder)
+        # Per solve: building the problem, solving and applying it. For a background solve the
+        # solving part is the worker thread's CPU time (its wall time overlaps mapping and
+        # includes waiting for a core).
         self.optimization_seconds: list[float] = []
+        # Per background solve: how long the main thread waited for it when applying.
+        self.optimization_wait_seconds: list[float] = []
+        self._background: _BackgroundSolve | None = None
         self._nodes_since_optimization = 0
         self.odometry_constraints_gated = 0  # in the latest problem built
         self._finished_checked: set[int] = set()
@@ -193,11 +243,16 @@ class PoseGraph:
             if self.submaps[sid].submap.finished:
                 self._search_old_nodes(sid)
         self._nodes_since_optimization += 1
+        if self._background is not None and len(self.nodes) >= self._background.apply_at:
+            self.settle()
         if (
             o.optimize_every_n_nodes > 0
             and self._nodes_since_optimization >= o.optimize_every_n_nodes
         ):
-            self.optimize()
+            if o.background_optimization:
+                self._start_background_solve()
+            else:
+                self.optimize()
         return node_id
 
     def _search_old_nodes(self, sid: int) -> None:
@@ -222,6 +277,7 @@ class PoseGraph:
 
     def search_unchecked_submaps(self) -> None:
         """Final pass: finish the active submaps and search them like finished ones."""
+        self.settle()
         for entry in self.submaps:
             entry.submap.finish()
         for sid in range(len(self.submaps)):
@@ -370,6 +426,8 @@ class PoseGraph:
         return g, n_sub
 
     def optimize(self, final: bool = False) -> None:
+        """Solve now, in this thread (after applying a background solve still running)."""
+        self.settle()
         self._nodes_since_optimization = 0
         if not self.constraints:
             return
@@ -381,8 +439,66 @@ class PoseGraph:
         for k, n in enumerate(self.nodes):
             n.global_pose = g.poses[n_sub + k].copy()
         self.optimization_seconds.append(time.perf_counter() - t0)
+        self._after_optimization()
+
+    def _after_optimization(self) -> None:
         self._ties = self._honoured_loop_closures()
         self._refresh_distances()
+
+    def _start_background_solve(self) -> None:
+        self._nodes_since_optimization = 0
+        self.settle()  # one solve at a time
+        if not self.constraints:
+            return
+        t0 = time.perf_counter()
+        g, n_sub = self._problem()
+        worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="pose-graph-solve")
+        future = worker.submit(_timed_solve, g, self.options.solver)
+        worker.shutdown(wait=False)  # the thread ends with the solve
+        self._background = _BackgroundSolve(
+            future,
+            g,
+            n_sub,
+            len(self.nodes),
+            self.nodes[-1].global_pose.copy(),
+            len(self.nodes) + self.options.background_apply_after_nodes,
+            time.perf_counter() - t0,
+        )
+        if self.options.background_apply_after_nodes == 0:
+            self.settle()
+
+    @property
+    def background_pending(self) -> bool:
+        """Whether a background solve is pending (its result not yet applied)."""
+        return self._background is not None
+
+    def settle(self) -> None:
+        """Wait for a pending background solve and apply it (re-raising what it raised).
+
+        The snapshot's submaps and nodes take their optimized poses; those added since move
+        rigidly with the snapshot's newest node, so they stay continuous with local SLAM."""
+        bg = self._background
+        if bg is None:
+            return
+        self._background = None
+        t0 = time.perf_counter()
+        try:
+            _, solve_cpu_seconds = bg.future.result()
+        finally:
+            self.optimization_wait_seconds.append(time.perf_counter() - t0)
+        t1 = time.perf_counter()
+        poses = bg.problem.poses
+        n_sub = bg.num_submaps
+        corr = se2.compose(poses[n_sub + bg.num_nodes - 1], se2.inverse(bg.newest_node_pose))
+        for k, s in enumerate(self.submaps):
+            s.global_pose = poses[k].copy() if k < n_sub else se2.compose(corr, s.global_pose)
+        for k, n in enumerate(self.nodes):
+            n.global_pose = (
+                poses[n_sub + k].copy() if k < bg.num_nodes else se2.compose(corr, n.global_pose)
+            )
+        apply_seconds = time.perf_counter() - t1
+        self.optimization_seconds.append(bg.build_seconds + solve_cpu_seconds + apply_seconds)
+        self._after_optimization()
 
     def _honoured_loop_closures(self) -> list[tuple[int, int]]:
         """(node, submap) loop closures the optimized poses satisfy to well within the smallest
