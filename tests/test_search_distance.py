@@ -101,3 +101,20 @@ def test_window_grows_with_distance_up_to_the_maximum() -> None:
     assert window_for(math.inf, o, 7.0, 0.5) == (7.0, 0.5)
     off = SearchWindowOptions(adaptive=False)
     assert window_for(0.0, off, 7.0, 0.5) == (7.0, 0.5)
+
+
+def test_refreshing_one_row_keeps_the_others_and_matches_a_full_refresh() -> None:
+    g = _chain([1.0] * 50)
+    g.refresh({0: 5}, [(40, 0)])
+    for _ in range(20):
+        g.add_node(1.0)
+    g.refresh({0: 5, 1: 60}, [(40, 0)], only=[1])
+    full = _chain([1.0] * 50)
+    for _ in range(20):
+        full.add_node(1.0)
+    full.refresh({0: 5, 1: 60}, [(40, 0)])
+    for node in (0, 30, 45, 65, 70):
+        for sid, anchor in ((0, 5), (1, 60)):
+            assert math.isclose(
+                g.distance(node, sid, anchor), full.distance(node, sid, anchor), abs_tol=1e-6
+            )

@@ -260,7 +260,8 @@ class PoseGraph:
         if sid in self._finished_checked:
             return
         self._finished_checked.add(sid)
-        self._refresh_distances()
+        # Only this submap's row: the others stay exact until an optimization changes the ties.
+        self._refresh_distances(only=[sid])
         entry = self.submaps[sid]
         members = np.zeros(len(self.nodes), dtype=bool)
         members[entry.node_ids] = True
@@ -296,9 +297,9 @@ class PoseGraph:
             if e.submap.finished and e.node_ids
         }
 
-    def _refresh_distances(self) -> None:
+    def _refresh_distances(self, only: list[int] | None = None) -> None:
         if self.options.search_window.adaptive:
-            self.distances.refresh(self._anchors(), self._ties)
+            self.distances.refresh(self._anchors(), self._ties, only)
 
     def search_window(self, sid: int, nid: int) -> tuple[float, float]:
         """(linear, angular) half-widths of the loop-closure search of node ``nid`` in ``sid``."""

@@ -75,9 +75,8 @@ class GraphDistances:
     def __init__(self, limit: float) -> None:
         self.limit = limit
         self._travel: list[float] = []
-        self._submap_rows: dict[int, int] = {}
-        self._dist = np.zeros((0, 0))
-        self._known_nodes = 0
+        # submap → (distances from its middle node to every node known then, nodes known)
+        self._rows: dict[int, tuple[F64, int]] = {}
 
     def add_node(self, step: float) -> None:
         """Append the next node, ``step`` metres after the previous one."""
@@ -86,14 +85,20 @@ class GraphDistances:
     def travel(self, node: int) -> float:
         return self._travel[node]
 
-    def refresh(self, submap_anchor: dict[int, int], ties: list[tuple[int, int]]) -> None:
-        """Recompute from scratch: ``submap_anchor`` maps submap → its middle node, ``ties`` are
-        (node, submap) loop closures the current poses honour."""
+    def refresh(
+        self,
+        submap_anchor: dict[int, int],
+        ties: list[tuple[int, int]],
+        only: list[int] | None = None,
+    ) -> None:
+        """Recompute: ``submap_anchor`` maps submap → its middle node, ``ties`` are (node,
+        submap) loop closures the current poses honour. ``only``: just these submaps' rows (a
+        submap that just finished), keeping the others — they stay valid until ties change."""
         n = len(self._travel)
-        self._known_nodes = n
-        self._submap_rows = {}
-        if n == 0 or not submap_anchor:
-            self._dist = np.zeros((0, n))
+        if only is None:
+            self._rows = {}
+        sids = sorted(submap_anchor) if only is None else [s for s in only if s in submap_anchor]
+        if n == 0 or not sids:
             return
         t = np.asarray(self._travel)
         # Zero-cost edges need a positive weight in a sparse graph: use a negligible one.
@@ -117,21 +122,21 @@ class GraphDistances:
         first = np.ones(len(lo), dtype=bool)
         first[1:] = (lo[1:] != lo[:-1]) | (hi[1:] != hi[:-1])
         g = coo_matrix((w[first], (lo[first], hi[first])), shape=(n, n)).tocsr()
-        sids = sorted(submap_anchor)
         sources = np.array([submap_anchor[s] for s in sids], dtype=np.int64)
-        self._dist = dijkstra(g, directed=False, indices=sources, limit=self.limit)
-        self._submap_rows = {s: k for k, s in enumerate(sids)}
+        dist = dijkstra(g, directed=False, indices=sources, limit=self.limit)
+        for k, s in enumerate(sids):
+            self._rows[s] = (dist[k], n)
 
     def distance(self, node: int, submap: int, anchor: int) -> float:
         """Graph distance between ``node`` and ``submap`` (whose middle node is ``anchor``)."""
         t = self._travel
         direct = abs(t[node] - t[anchor])
-        row = self._submap_rows.get(submap)
-        if row is None:
+        entry = self._rows.get(submap)
+        if entry is None:
             return direct
-        known = self._known_nodes
+        dist, known = entry
         if node < known:
-            return min(direct, float(self._dist[row, node]))
+            return min(direct, float(dist[node]))
         # Nodes added since the refresh: only the chain leads to them.
-        via = float(self._dist[row, known - 1]) + t[node] - t[known - 1]
+        via = float(dist[known - 1]) + t[node] - t[known - 1]
         return min(direct, via)
