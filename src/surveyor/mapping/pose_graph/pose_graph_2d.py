@@ -68,7 +68,10 @@ class PoseGraphOptions(BaseModel):
     local_slam_pose_translation_weight: float = 1e5
     local_slam_pose_rotation_weight: float = 1e5
     odometry_translation_weight: float = 1e5
-    odometry_rotation_weight: float = 1e5
+    # Wheel-odometry heading is the weaker half (slip, fr079's reversing): 1e3 instead of
+    # Cartographer's 1e5 took fr079 0.0638 m / 0.625° → 0.0634 / 0.470, aces 0.0351 / 0.369 →
+    # 0.0350 / 0.355 (intel has no odometry constraints: delivery-time stamps).
+    odometry_rotation_weight: float = 1e3
     # An odometry constraint whose motion disagrees with local SLAM's by more than this is left
     # out: at 1e5 weight one wrong odometry step (slip, a sign error when reversing) bends the
     # whole map, while small consistent drift still passes and is what odometry is good for.
