@@ -74,6 +74,8 @@ class WithoutOdometryOptions(BaseModel):
     # otherwise drags the next prediction out of the window: laser-only intel 4.54 → 0.24 m,
     # aces 1.73 → 1.56 m, the 150 s segment 0.0221 → 0.0216 m; margin 0: 0.31 / 1.77 m.
     skip_last_score_margin: float | None = Field(0.05, ge=0.0)
+    # ... but only when the first search scored below this (a good match needs no rival).
+    skip_last_below_score: float = Field(1.0, ge=0.0, le=1.0)
 
 
 class LocalSlamOptions(BaseModel):
@@ -276,7 +278,11 @@ class LocalTrajectoryBuilder:
                     if res_alt.score > res.score + o.odometry_doubt_score_margin:
                         predicted, res = alt, res_alt
                         self.odometry_overruled += 1
-                if blind and wo.skip_last_score_margin is not None:
+                if (
+                    blind
+                    and wo.skip_last_score_margin is not None
+                    and res.score < wo.skip_last_below_score
+                ):
                     skip = self.extrapolator.predict_skipping_last(wo.prediction_damping)
                     if skip is not None:
                         res_skip = correlative.match(submap.grid, pts, skip)
