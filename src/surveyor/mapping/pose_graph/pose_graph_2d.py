@@ -93,7 +93,8 @@ class PoseGraphOptions(BaseModel):
     # happens to finish, so runs stay reproducible. 0 = apply at once (same as foreground).
     # Off by default: it only pays with a core to spare. On the shared 2-core machine, with
     # another job running, intel took 56–70 s with it vs 55–62 s without (the worker waits for
-    # CPU, then mapping waits for the worker: 5–7 s of the 7–8 s of solving).
+    # CPU, then mapping waits for the worker: 5–7 s of the 7–8 s of solving); alone on the
+    # machine 51.7 s with it vs 48.0 s without.
     background_optimization: bool = False
     background_apply_after_nodes: int = Field(30, ge=0)
 
