@@ -205,20 +205,23 @@ class FieldRepair:
             if n == 0.0:
                 msg.orientation = None
                 self.repaired["orientation"] += 1
-            elif abs(n - 1.0) > 1e-3:
-                msg.orientation = np.asarray(q, dtype=np.float64) / n
-                self.repaired["orientation_normalized"] += 1
+            else:
+                msg.orientation = self._unit(q, n)
         return True
+
+    def _unit(self, q: np.ndarray, n: float) -> np.ndarray:
+        """``q`` (of norm ``n`` > 0) as a unit quaternion, counted when it was not one."""
+        if abs(n - 1.0) <= 1e-3:
+            return q
+        self.repaired["orientation_normalized"] += 1
+        return np.asarray(q, dtype=np.float64) / n
 
     def _odometry(self, msg: Odometry) -> bool:
         if not (_finite(msg.position) and _quat_ok(msg.orientation)):
             return False
         if not (_finite(msg.linear_velocity) and _finite(msg.angular_velocity)):
             return False
-        n = _norm(msg.orientation)
-        if abs(n - 1.0) > 1e-3:
-            msg.orientation = msg.orientation / n
-            self.repaired["orientation_normalized"] += 1
+        msg.orientation = self._unit(msg.orientation, _norm(msg.orientation))
         return True
 
     def _transform(self, msg: TransformStamped) -> bool:
@@ -226,10 +229,7 @@ class FieldRepair:
             return False
         if not (_finite(msg.translation) and _quat_ok(msg.rotation)):
             return False
-        n = _norm(msg.rotation)
-        if abs(n - 1.0) > 1e-3:
-            msg.rotation = msg.rotation / n
-            self.repaired["orientation_normalized"] += 1
+        msg.rotation = self._unit(msg.rotation, _norm(msg.rotation))
         return True
 
     def _navsat(self, msg: NavSatFix) -> bool:
