@@ -96,3 +96,69 @@ def test_prediction_skipping_the_last_pose() -> None:
             0.5 * se2.between(np.array([1.0, 0.0, 0.1]), np.array([2.0, 0.0, 0.2])),
         )[:2],
     )
+
+
+def test_a_late_scan_does_not_move_the_prediction_chain() -> None:
+    e = PoseExtrapolator(None, damping=0.5)
+    for k in range(4):  # 5 cm a scan along +x, then a scan captured 5 scans earlier
+        e.add_pose(float(k), np.array([0.05 * k, 0.0, 0.0]))
+    late = np.array([-0.1, 0.0, 0.0])
+    assert e.is_backtrack(late, min_step=0.02, backtrack=0.05)
+    # Sideways or slightly back is motion, not lateness; nor is anything when standing still.
+    assert not e.is_backtrack(np.array([0.15, 0.2, 0.0]), min_step=0.02, backtrack=0.05)
+    assert not e.is_backtrack(np.array([0.12, 0.0, 0.0]), min_step=0.02, backtrack=0.05)
+    assert not e.is_backtrack(late, min_step=0.1, backtrack=0.05)
+    e.add_late_pose(4.0, late)
+    # The next prediction continues from x = 0.15; the rival is the late pose itself.
+    np.testing.assert_allclose(e.predict_from_poses(), [0.175, 0.0, 0.0])
+    rival = e.predict_skipping_last()
+    assert rival is not None
+    np.testing.assert_allclose(rival, late)
+    # A second pose behind in a row means the robot did turn back: it joins the chain.
+    assert not e.is_backtrack(np.array([-0.15, 0.0, 0.0]), min_step=0.02, backtrack=0.05)
+    e.add_pose(5.0, np.array([0.2, 0.0, 0.0]))
+    np.testing.assert_allclose(e.predict_from_poses(), [0.225, 0.0, 0.0])
+
+
+def test_backtrack_is_measured_along_the_last_step_in_its_own_frame() -> None:
+    e = PoseExtrapolator(None)
+    # Driving along +y while heading +90°: the step is +x in the robot frame.
+    e.add_pose(0.0, np.array([0.0, 0.0, math.pi / 2]))
+    e.add_pose(1.0, np.array([0.0, 0.05, math.pi / 2]))
+    assert e.is_backtrack(np.array([0.0, -0.1, math.pi / 2]), min_step=0.02, backtrack=0.1)
+    assert not e.is_backtrack(np.array([-0.15, 0.05, math.pi / 2]), 0.02, 0.1)
+
+
+def _drive_with_late_scan() -> np.ndarray:
+    """Driving 6 cm a scan along the room, with one scan delivered late (captured 5 scans
+    earlier): the motion into it is -30 cm, so the motion out of it must be +36 cm."""
+    x = 2.0 + 0.06 * np.array([0, 1, 2, 3, 4, 5, 6, 7, 8, 3, 9, 10, 11, 12, 13], dtype=float)
+    return np.stack([x, np.full_like(x, 2.6), np.full_like(x, 0.3)], axis=1)
+
+
+def _drive_errors(options: WithoutOdometryOptions) -> tuple[list[float], int]:
+    truth = _drive_with_late_scan()
+    segs = room_segments(0.025)
+    b = LocalTrajectoryBuilder(LocalSlamOptions(without_odometry=options), PoseExtrapolator(None))
+    errors = []
+    for k, p in enumerate(truth):
+        pts = scan_points(p, segs)
+        res = b.add_range_data(RangeData(0.1 * k, np.zeros(2), pts, np.zeros((0, 2))))
+        est = se2.compose(truth[0], res.local_pose)
+        errors.append(float(np.hypot(*(est[:2] - p[:2]))))
+    return errors, b.late_scans
+
+
+def test_blind_profile_continues_past_a_late_scan_on_the_move() -> None:
+    # Without the second search, so that the late-scan rule alone is what is tested.
+    errors, late = _drive_errors(
+        WithoutOdometryOptions(late_scans=True, skip_last_score_margin=None)
+    )
+    assert late == 1
+    assert max(errors) < 0.03, errors
+    # Neither: the prediction continues backwards from the late scan, out of the window.
+    errors, late = _drive_errors(
+        WithoutOdometryOptions(late_scans=False, skip_last_score_margin=None)
+    )
+    assert late == 0
+    assert max(errors) > 0.2, errors

@@ -293,13 +293,11 @@ def test_late_scans_cost_no_accuracy(logs: Logs, mapped: Mapper) -> None:
     assert _rot(run) <= 1.10 * _rot(clean), (run.errors, clean.errors)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known gap (#4): during 60 s without odometry intel maps laser-only from its "
-    "delivery-time stamps (scans out of capture order); measured 0.0275 m vs 0.0224 m clean "
-    "on this span (full log: 0.0246 vs 0.0221)",
-)
 def test_late_scans_and_silent_odometry_within_10_percent(mapped: Mapper) -> None:
+    # During the 60 s the scans are matched blind from delivery-time stamps; taking scans that
+    # land behind the robot as delivered late (local_slam.without_odometry.late_scans) brought
+    # this span from 0.0275 to 0.0238 m against 0.0224 m clean.
     run, clean = mapped("perturbed"), mapped("plain")
+    assert run.report["late_scans"] > 0
     assert _trans(run) <= 1.10 * _trans(clean), (run.errors, clean.errors)
     assert _rot(run) <= 1.10 * _rot(clean), (run.errors, clean.errors)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -76,6 +77,15 @@ class WithoutOdometryOptions(BaseModel):
     skip_last_score_margin: float | None = Field(0.05, ge=0.0)
     # ... but only when the first search scored below this (a good match needs no rival).
     skip_last_below_score: float = Field(1.0, ge=0.0, le=1.0)
+    # A blind match more than late_scan_backtrack (m) behind the last pose, against a last
+    # step of at least late_scan_min_step (m), is taken as a scan delivered late: the next
+    # prediction continues from before it, and the late pose is the rival searched as well.
+    # "auto": on when the scan stamps are delivery times (mapping.log_mapper finds bursts);
+    # corridors let a blind match slide, so there the prediction decides. Intel with 60 s
+    # of odometry gone: 0.0245 → 0.0238 m; off on aces, where laser-only went 1.56 → 1.87 m.
+    late_scans: Literal["auto"] | bool = "auto"
+    late_scan_backtrack: float = Field(0.07, gt=0.0)
+    late_scan_min_step: float = Field(0.02, ge=0.0)
 
 
 class LocalSlamOptions(BaseModel):
@@ -171,6 +181,7 @@ class LocalTrajectoryBuilder:
         self.odometry_overruled = 0  # scans whose odometry prediction lost to the pose-only one
         self.prior_overruled = 0
         self.last_skipped = 0  # blind scans matched around the pose before the last
+        self.late_scans = 0  # blind scans taken as delivered out of capture order
         w = options.prior_check_weights or (1.0, 1.0)
         self._weak_matcher = LeastSquaresMatcher(
             options.least_squares.model_copy(
@@ -237,7 +248,16 @@ class LocalTrajectoryBuilder:
         dt, motion = self._match_motion
         return motion * ((t_part - t_last) / dt)
 
-    def _record_pose(self, stamp: float, pose: F64) -> None:
+    def _record_pose(self, stamp: float, pose: F64, blind: bool = False) -> None:
+        wo = self.options.without_odometry
+        if (
+            blind
+            and wo.late_scans is True
+            and self.extrapolator.is_backtrack(pose, wo.late_scan_min_step, wo.late_scan_backtrack)
+        ):
+            self.late_scans += 1
+            self.extrapolator.add_late_pose(stamp, pose)
+            return  # nor does it set the motion rate used to deskew accumulated parts
         self.extrapolator.add_pose(stamp, pose)
         if self._last_match is not None:
             t0, p0 = self._last_match
@@ -297,7 +317,7 @@ class LocalTrajectoryBuilder:
             # Blind matching already pulls weakly: a second weak match would repeat it.
             if o.prior_check_weights is not None and not blind:
                 pose = self._check_prior(submap.grid, pts, pose, prior)
-        self._record_pose(data.stamp, pose)
+        self._record_pose(data.stamp, pose, blind)
         self.num_scans += 1
         inserted: list[Submap] = []
         if not self.motion_filter.is_similar(data.stamp, pose):

@@ -240,10 +240,14 @@ def map_log(
         tf_topics = [n for n, k in kinds.items() if k == "TransformStamped"]
         wanted = [scan_topic] + ([odom_topic] if odom_topic else []) + tf_topics
         odom = OdometryBuffer() if odom_topic else None
-        bursts = 0.0
-        if odom_topic:
-            bursts = burst_fraction([m.stamp for _, m in log.messages([scan_topic])])
+        bursts = burst_fraction([m.stamp for _, m in log.messages([scan_topic])])
         bursty = bursts > cfg.input.burst_threshold
+        wo = cfg.local_slam.without_odometry
+        if wo.late_scans == "auto":
+            # Scans come late (captured before their stamp) only with delivery-time stamps.
+            wo = wo.model_copy(update={"late_scans": bursty})
+            local = cfg.local_slam.model_copy(update={"without_odometry": wo})
+            cfg = cfg.model_copy(update={"local_slam": local})
         # With an IMU, the extrapolator gets wheel distance + IMU heading fused (REP 105's
         # continuous odom → base_link filter) instead of the wheels alone — not when stamps are
         # delivery times: the filter then gates half the wheel steps away (intel + a synthetic
@@ -272,7 +276,7 @@ def map_log(
             if cfg.input.odometry_constraints == "auto"
             else bool(cfg.input.odometry_constraints)
         )
-        if bursty:
+        if bursty and odom_topic:
             tw, rw = cfg.input.bursty_least_squares_weights
             ls = cfg.local_slam.least_squares.model_copy(
                 update={"translation_weight": tw, "rotation_weight": rw}
@@ -491,6 +495,7 @@ def map_log(
         "odometry_predictions_overruled": session.local.odometry_overruled,
         "prior_overruled": session.local.prior_overruled,
         "scans_without_odometry": session.local.scans_without_odometry,
+        "late_scans": session.local.late_scans,
         "odometry_constraints": use_odometry_constraints if odom_topic else None,
         "scan_stamp_burst_fraction": bursts,
         "gravity_alignment": (

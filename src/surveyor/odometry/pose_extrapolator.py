@@ -27,6 +27,8 @@ class PoseExtrapolator:
         self._prev_delta = np.zeros(3)
         self._last_odom: F64 | None = None
         self._last_t = float("nan")
+        # A pose taken as out of capture order (see add_late_pose), until the next in order.
+        self._late_pose: F64 | None = None
 
     def uses_odometry_at(self, t: float) -> bool:
         return self.odometry is not None and self.odometry.covers(t, tolerance=0.5)
@@ -58,12 +60,39 @@ class PoseExtrapolator:
         """As :meth:`predict_from_poses` from the pose before the last, as if the last scan
         had not come: delivery-time stamps put a scan captured several scans earlier between
         two in order, and the motion into and out of it then misleads (None: no such pose)."""
+        if self._late_pose is not None:
+            # The chain already skips the late scan: the rival is that it was not late.
+            return self._late_pose.copy()
         if self._prev_pose is None:
             return None
         d = self.damping if damping is None else damping
         return se2.compose(self._prev_pose, d * self._prev_delta)
 
+    def is_backtrack(self, pose: F64, min_step: float, backtrack: float) -> bool:
+        """Whether ``pose`` lies more than ``backtrack`` (m) behind the last pose along the
+        last step's direction, that step being at least ``min_step`` long: a robot moving a few
+        cm per scan does not reverse by decimetres between two scans, a late scan does."""
+        if self._last_pose is None or self._late_pose is not None:
+            # Two in a row behind: the robot did turn back, the chain must follow it.
+            return False
+        step = self._last_delta[:2]
+        length = float(np.hypot(step[0], step[1]))
+        if length < min_step:
+            return False
+        # Both steps in the frame of the pose before the last (the last step's own frame).
+        c, s = np.cos(self._last_delta[2]), np.sin(self._last_delta[2])
+        d = se2.between(self._last_pose, pose)[:2]
+        along = ((c * d[0] - s * d[1]) * step[0] + (s * d[0] + c * d[1]) * step[1]) / length
+        return bool(along < -backtrack)
+
+    def add_late_pose(self, t: float, pose: F64) -> None:
+        """A matched pose of a scan captured earlier than its stamp says: it is kept as the
+        rival hypothesis for the next scan but does not move the in-order chain, so the next
+        prediction continues the motion from before it."""
+        self._late_pose = np.asarray(pose, dtype=np.float64).copy()
+
     def add_pose(self, t: float, pose: F64) -> None:
+        self._late_pose = None
         if self._last_pose is not None:
             self._prev_pose, self._prev_delta = self._last_pose, self._last_delta
             self._last_delta = se2.between(self._last_pose, pose)
