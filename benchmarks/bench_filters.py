@@ -175,7 +175,7 @@ def ratio_case(p: np.ndarray, samples: int) -> dict[str, float]:
     prm_e = np.array(pf.ellipse_constants(**ELLIPSE), dtype=p.dtype)
     _, _, r["kernel"], r["kernel_best"] = paired(
         lambda: pf._range_mask(flat, n, k, prm_r, buf),
-        lambda: pf._ellipse_mask(flat, n, k, prm_e, False, buf),
+        lambda: pf._ellipse_mask_outside(flat, n, k, prm_e, buf),
         n,
         samples,
     )

@@ -67,40 +67,45 @@ def _range_mask_3d(flat, n, k, prm, out):  # pragma: no cover - numba
 
 
 @njit(cache=True, fastmath=_FM, inline="always")
-def _ellipse_loop(flat, n, k, l11, l21, k1, l22, k2, keep_inside, out):  # pragma: no cover
+def _ellipse_loop(flat, n, k, l11, l21, k1, l22, k2, inside, out):  # pragma: no cover - numba
     # q = |Lᵀ (p - centre)|², the centre folded into k1, k2 (see ellipse_filter): five fused
-    # operations per point against the range test's two.
-    if keep_inside:
-        for i in range(n):
-            x = flat[k * i]
-            y = flat[k * i + 1]
-            w1 = l11 * x + l21 * y + k1
-            w2 = l22 * y + k2
-            out[i] = w1 * w1 + w2 * w2 <= 1.0
-    else:
-        for i in range(n):
-            x = flat[k * i]
-            y = flat[k * i + 1]
-            w1 = l11 * x + l21 * y + k1
-            w2 = l22 * y + k2
-            out[i] = w1 * w1 + w2 * w2 > 1.0
+    # operations per point (bracketed so that w1 is two FMAs, not a product, an FMA and an
+    # add) against the range test's two. ``inside`` is a compile-time literal at each call.
+    for i in range(n):
+        x = flat[k * i]
+        y = flat[k * i + 1]
+        w1 = l11 * x + (l21 * y + k1)
+        w2 = l22 * y + k2
+        q = w1 * w1 + w2 * w2
+        out[i] = q <= 1.0 if inside else q > 1.0
 
 
-@njit(cache=True, fastmath=_FM)
-def _ellipse_mask(flat, n, k, prm, keep_inside, out):  # pragma: no cover - numba
+@njit(cache=True, fastmath=_FM, inline="always")
+def _ellipse_strides(flat, n, k, prm, inside, out):  # pragma: no cover - numba
     l11 = prm[0]
     l21 = prm[1]
     k1 = prm[2]
     l22 = prm[3]
     k2 = prm[4]
     if k == 2:
-        _ellipse_loop(flat, n, 2, l11, l21, k1, l22, k2, keep_inside, out)
+        _ellipse_loop(flat, n, 2, l11, l21, k1, l22, k2, inside, out)
     elif k == 3:
-        _ellipse_loop(flat, n, 3, l11, l21, k1, l22, k2, keep_inside, out)
+        _ellipse_loop(flat, n, 3, l11, l21, k1, l22, k2, inside, out)
     elif k == 4:
-        _ellipse_loop(flat, n, 4, l11, l21, k1, l22, k2, keep_inside, out)
+        _ellipse_loop(flat, n, 4, l11, l21, k1, l22, k2, inside, out)
     else:
-        _ellipse_loop(flat, n, k, l11, l21, k1, l22, k2, keep_inside, out)
+        _ellipse_loop(flat, n, k, l11, l21, k1, l22, k2, inside, out)
+
+
+# One kernel per side, so the call carries the same arguments as the range mask's.
+@njit(cache=True, fastmath=_FM)
+def _ellipse_mask_inside(flat, n, k, prm, out):  # pragma: no cover - numba
+    _ellipse_strides(flat, n, k, prm, True, out)
+
+
+@njit(cache=True, fastmath=_FM)
+def _ellipse_mask_outside(flat, n, k, prm, out):  # pragma: no cover - numba
+    _ellipse_strides(flat, n, k, prm, False, out)
 
 
 @njit(cache=True)
@@ -161,9 +166,9 @@ def _range_params(min_range: float, max_range: float, dtype: str) -> NDArray[np.
 
 @functools.lru_cache(maxsize=64)
 def _ellipse_params(
-    a: float, b: float, cx: float, cy: float, angle: float, dtype: str
+    a: float, b: float, center: tuple[float, float], angle: float, dtype: str
 ) -> NDArray[np.floating]:
-    prm = np.array(ellipse_constants(a, b, (cx, cy), angle), dtype=dtype)
+    prm = np.array(ellipse_constants(a, b, center, angle), dtype=dtype)
     prm.flags.writeable = False
     return prm
 
@@ -252,9 +257,11 @@ def ellipse_filter(
     is garbled in the text; this is the standard rotated-ellipse test.
     """
     flat, n, k = _flat(points)
-    prm = _ellipse_params(a, b, center[0], center[1], angle, flat.dtype.char)  # type: ignore[index]
+    if type(center) is not tuple:  # the cache key must be hashable (arrays, lists are not)
+        center = (float(center[0]), float(center[1]))  # type: ignore[index]
+    prm = _ellipse_params(a, b, center, angle, flat.dtype.char)
     out = np.empty(n, dtype=np.bool_)
-    _ellipse_mask(flat, n, k, prm, bool(keep_inside), out)
+    (_ellipse_mask_inside if keep_inside else _ellipse_mask_outside)(flat, n, k, prm, out)
     return out
 
 
