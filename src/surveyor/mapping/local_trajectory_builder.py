@@ -107,6 +107,13 @@ class LocalSlamOptions(BaseModel):
     # if its score is higher by the margin.
     odometry_doubt_distance: float = 0.05
     odometry_doubt_score_margin: float = 0.05
+    # The converse, for rotation: when the correlative match turns the scan more than this (rad)
+    # away from the odometry heading, the heading within this much of the prediction is searched
+    # as well, and the wide match is kept only if it scores higher by the margin. Wheel headings
+    # over one scan are rarely off by degrees, but a weak match can be: fr079 with 60-scan
+    # submaps turned 35° in two scans at score 0.38 and bent the map (1.55 m).
+    rotation_doubt_angle: float = Field(math.radians(5.0), gt=0.0)
+    rotation_doubt_score_margin: float = Field(0.05, ge=0.0)
     # After the least-squares match, match again with these weak (translation, rotation) prior
     # weights and keep that pose when its misfit is lower by this fraction: the prediction,
     # not the scan, was holding the pose (None: no second match).
@@ -179,6 +186,17 @@ class LocalTrajectoryBuilder:
         self.scans_without_odometry = 0
         self.num_scans = 0
         self.odometry_overruled = 0  # scans whose odometry prediction lost to the pose-only one
+        self.rotation_kept = 0  # scans whose wide-angle match lost to the odometry heading
+        self._narrow_correlative = RealTimeCorrelativeMatcher(
+            options.real_time_correlative.model_copy(
+                update={
+                    "angular_search_window": min(
+                        options.rotation_doubt_angle,
+                        options.real_time_correlative.angular_search_window,
+                    )
+                }
+            )
+        )
         self.prior_overruled = 0
         self.last_skipped = 0  # blind scans matched around the pose before the last
         self.late_scans = 0  # blind scans taken as delivered out of capture order
@@ -298,6 +316,12 @@ class LocalTrajectoryBuilder:
                     if res_alt.score > res.score + o.odometry_doubt_score_margin:
                         predicted, res = alt, res_alt
                         self.odometry_overruled += 1
+                turn = abs(math.remainder(res.pose[2] - predicted[2], 2 * math.pi))
+                if not blind and turn > o.rotation_doubt_angle:
+                    res_near = self._narrow_correlative.match(submap.grid, pts, predicted)
+                    if res.score <= res_near.score + o.rotation_doubt_score_margin:
+                        res = res_near
+                        self.rotation_kept += 1
                 if (
                     blind
                     and wo.skip_last_score_margin is not None

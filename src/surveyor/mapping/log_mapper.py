@@ -284,7 +284,12 @@ def map_log(
             # Nor is the pose-only prediction a fair rival to odometry there: both are off in
             # time-varying ways, and letting it win on score cost intel 0.022 → 0.034 m.
             local = cfg.local_slam.model_copy(
-                update={"least_squares": ls, "odometry_doubt_distance": math.inf}
+                update={
+                    "least_squares": ls,
+                    "odometry_doubt_distance": math.inf,
+                    # the odometry heading at a delivery-time stamp is off by up to 20° in turns
+                    "rotation_doubt_angle": math.inf,
+                }
             )
             cfg = cfg.model_copy(update={"local_slam": local})
             warnings.append(
@@ -493,6 +498,7 @@ def map_log(
             else None
         ),
         "odometry_predictions_overruled": session.local.odometry_overruled,
+        "odometry_headings_kept": session.local.rotation_kept,
         "prior_overruled": session.local.prior_overruled,
         "scans_without_odometry": session.local.scans_without_odometry,
         "late_scans": session.local.late_scans,
