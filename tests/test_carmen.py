@@ -215,6 +215,33 @@ def test_time_order_and_zero_stamp_echo(tmp_path: Path) -> None:
     assert r.report.total_skipped == 2
 
 
+def test_stamps_too_coarse_to_order_are_replaced_by_file_order(tmp_path: Path) -> None:
+    # Six significant digits of a Unix time ("%g"): every record on one 10,000 s step.
+    t = "1.13486e+09"
+    lines = [
+        f"ODOM 0 0 0 0 0 0 {t} host {t}",
+        f"ODOM 0.1 0 0 0 0 0 {t} host {t}",
+        f"FLASER 2 1.0 2.0 0.1 0 0 0.1 0 0 {t} host {t}",
+        "ODOM 0.1 0 0 0 0 0 0 pippo 0",  # corrected-log echo stamped 0: still skipped
+        f"ODOM 0.2 0 0 0 0 0 {t} host {t}",
+    ]
+    with CarmenReader(write_log(tmp_path / "coarse.log", lines)) as r:
+        got = [(topic, m.stamp) for topic, m in r.messages(["/odom", "/scan"])]
+    assert [topic for topic, _ in got] == ["/odom", "/odom", "/scan", "/odom"]
+    stamps = np.array([s for _, s in got])
+    assert np.all(np.diff(stamps) > 0) and stamps[0] == pytest.approx(1.13486e9)
+    assert r.report.total_skipped == 1
+    assert any("stamped by file order" in p for p in r.report.problems)
+
+
+def test_exact_stamps_are_left_alone(tmp_path: Path) -> None:
+    lines = [odom(0, 0, 0, 976052857.337284), odom(0, 0, 0, 976052857.5)]
+    with CarmenReader(write_log(tmp_path / "fine.log", lines)) as r:
+        stamps = [m.stamp for _, m in r.messages(["/odom"])]
+    assert stamps == [976052857.337284, 976052857.5]
+    assert not r.report.problems
+
+
 # -- real logs ----------------------------------------------------------------------------------
 # Expected counts from the files themselves, e.g. for intel:
 #   zcat intel-corrected.log.gz | grep -c '^FLASER '                      -> 910
@@ -291,3 +318,15 @@ def test_intel_scans_overlap_at_corrected_poses(data_dir: Path) -> None:
         err[mirror] = float(np.median(med))
     assert err[False] < 0.05
     assert err[True] > 0.2
+
+
+def test_csail_with_coarse_stamps_maps_every_scan(data_dir: Path, tmp_path: Path) -> None:
+    """csail-corrected prints its stamps as 1.13486e+09: before file-order stamping,
+    mapping used 2 of its 406 scans (every scan had the same stamp)."""
+    from surveyor.mapping.log_mapper import map_log
+    from surveyor.mapping.map_config import MapConfig
+
+    path = need(data_dir / "carmen" / "csail-corrected.log.gz")
+    res = map_log(path, tmp_path / "csail", MapConfig())
+    assert res.report["scans_used"] == 406
+    assert res.report["nodes"] > 300

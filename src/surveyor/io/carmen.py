@@ -34,6 +34,11 @@ time and is skipped (counted): the
 with garbage such as ``1e-42``; that pose is the scan's ``/odom_laser`` pose anyway, and keeping
 it would put two different odometry poses at one instant.
 
+Some old logs print stamps with six significant digits (``1.13486e+09``: every record of
+csail-corrected falls on one 10,000 s step), which leaves no order to sort by. Records whose stamp
+is that coarse (resolution above ``_COARSE_S``) are stamped by record order instead,
+``_RECORD_STEP_S`` apart, and the report notes it once.
+
 Lines with the wrong number of tokens, non-numeric or non-finite values, or an unknown
 lowercase/garbled record name are skipped and counted in ``report`` with file and line number;
 a truncated gzip stream ends the pass with a note. Nothing raises mid-file.
@@ -99,6 +104,22 @@ _ROBOT_LASER = {f"ROBOTLASER{k}": k for k in _LASERS}
 _RAW_LASER = {f"RAWLASER{k}": k for k in _LASERS}
 _FRAME_LASER = {lz.frame: k for k, lz in _LASERS.items()}
 _Parsed = tuple[float, list[tuple[str, Message]]]  # a line's stamp and its messages
+# A stamp token this coarse (s) cannot order records; they are stamped by record order instead.
+_COARSE_S = 0.01
+# A nominal record spacing: CARMEN logs hold a few laser and odometry records per 0.1-0.2 s.
+_RECORD_STEP_S = 0.05
+
+
+def _resolution(token: str) -> float:
+    """The step of a number printed in exponent form (``1.13486e+09`` → 1e4); 0 for other
+    forms, whose trailing zeros ``%g`` may have trimmed (``12.5`` can be 12.500)."""
+    mantissa, e, exp = token.lower().partition("e")
+    if not e:
+        return 0.0
+    try:
+        return 10.0 ** (int(exp) - len(mantissa.partition(".")[2]))
+    except (ValueError, OverflowError):
+        return 0.0
 
 
 class _BadLine(Exception):
@@ -196,6 +217,7 @@ class CarmenReader:
         self.params: dict[str, str] = {}
         self.ignored: Counter[str] = Counter()
         self._clock = -math.inf
+        self._stamp_resolution = 0.0  # of the last stamp parsed (s)
         self._tf_sent: set[int] = set()
         self._record_counts: Counter[str] | None = None
         self._streams: list[IO[str]] = []
@@ -311,6 +333,9 @@ class CarmenReader:
         """
         self._clock = -math.inf
         self._tf_sent = set()
+        self._stamp_resolution = 0.0
+        synthetic = -math.inf  # the last record-order stamp given, when stamps are coarse
+        noted = False
         for n, line in self._lines():
             tok = line.split()
             if not tok or tok[0].startswith("#"):
@@ -324,6 +349,18 @@ class CarmenReader:
             if out is None:
                 continue
             stamp, msgs = out
+            if stamp > 0.0 and self._stamp_resolution > _COARSE_S:
+                if not noted:
+                    noted = True
+                    self.report.note(
+                        f"line {n}: stamps resolve only {self._stamp_resolution:g} s "
+                        f"({tok[-1]!r}): records are stamped by file order instead, "
+                        f"{_RECORD_STEP_S} s apart"
+                    )
+                synthetic = max(stamp, synthetic + _RECORD_STEP_S)
+                stamp = synthetic
+                for _, msg in msgs:
+                    msg.stamp = stamp
             if stamp < self._clock - self.reorder_window or stamp <= 0.0 < self._clock:
                 self.report.skip(
                     "stamp out of time order",
@@ -341,6 +378,7 @@ class CarmenReader:
     def _stamp(self, tok: list[str], what: str) -> float:
         """ipc or logger stamp from the ``ipc_timestamp host logger_timestamp`` tail."""
         ipc, logger = _floats([tok[-3], tok[-1]], f"{what} timestamp")
+        self._stamp_resolution = _resolution(tok[-3] if self.stamp_source == "ipc" else tok[-1])
         return ipc if self.stamp_source == "ipc" else logger
 
     def _parse(self, rec: str, tok: list[str]) -> _Parsed | None:

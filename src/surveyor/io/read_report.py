@@ -39,6 +39,11 @@ class ReadReport:
             where = self.path if record is None else f"{self.path}: record {record}"
             self.problems.append(f"{where}: {reason}" + (f" ({detail})" if detail else ""))
 
+    def note(self, message: str) -> None:
+        """A one-line message about a repair (nothing skipped), kept with the problems."""
+        if len(self.problems) < self.max_problems:
+            self.problems.append(f"{self.path}: {message}")
+
     @property
     def total_read(self) -> int:
         return sum(self.read.values())
