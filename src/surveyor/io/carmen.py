@@ -217,7 +217,6 @@ class CarmenReader:
         self.params: dict[str, str] = {}
         self.ignored: Counter[str] = Counter()
         self._clock = -math.inf
-        self._stamp_resolution = 0.0  # of the last stamp parsed (s)
         self._tf_sent: set[int] = set()
         self._record_counts: Counter[str] | None = None
         self._streams: list[IO[str]] = []
@@ -333,7 +332,6 @@ class CarmenReader:
         """
         self._clock = -math.inf
         self._tf_sent = set()
-        self._stamp_resolution = 0.0
         synthetic = -math.inf  # the last record-order stamp given, when stamps are coarse
         noted = False
         for n, line in self._lines():
@@ -349,13 +347,13 @@ class CarmenReader:
             if out is None:
                 continue
             stamp, msgs = out
-            if stamp > 0.0 and self._stamp_resolution > _COARSE_S:
+            token = tok[-3] if self.stamp_source == "ipc" else tok[-1]  # as _stamp reads it
+            if stamp > 0.0 and (step := _resolution(token)) > _COARSE_S:
                 if not noted:
                     noted = True
                     self.report.note(
-                        f"line {n}: stamps resolve only {self._stamp_resolution:g} s "
-                        f"({tok[-1]!r}): records are stamped by file order instead, "
-                        f"{_RECORD_STEP_S} s apart"
+                        f"line {n}: stamps resolve only {step:g} s ({token!r}): records are "
+                        f"stamped by file order instead, {_RECORD_STEP_S} s apart"
                     )
                 synthetic = max(stamp, synthetic + _RECORD_STEP_S)
                 stamp = synthetic
@@ -378,7 +376,6 @@ class CarmenReader:
     def _stamp(self, tok: list[str], what: str) -> float:
         """ipc or logger stamp from the ``ipc_timestamp host logger_timestamp`` tail."""
         ipc, logger = _floats([tok[-3], tok[-1]], f"{what} timestamp")
-        self._stamp_resolution = _resolution(tok[-3] if self.stamp_source == "ipc" else tok[-1])
         return ipc if self.stamp_source == "ipc" else logger
 
     def _parse(self, rec: str, tok: list[str]) -> _Parsed | None:

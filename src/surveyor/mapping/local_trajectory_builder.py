@@ -165,6 +165,17 @@ class LocalTrajectoryBuilder:
         self.motion_filter = MotionFilter(options.motion_filter)
         self.correlative = RealTimeCorrelativeMatcher(options.real_time_correlative)
         self.least_squares = LeastSquaresMatcher(options.least_squares)
+        # Within rotation_doubt_angle of the prediction (the rotation doubt's rival search).
+        self._narrow_correlative = RealTimeCorrelativeMatcher(
+            options.real_time_correlative.model_copy(
+                update={
+                    "angular_search_window": min(
+                        options.rotation_doubt_angle,
+                        options.real_time_correlative.angular_search_window,
+                    )
+                }
+            )
+        )
         wo = options.without_odometry
         self._blind_correlative = RealTimeCorrelativeMatcher(
             options.real_time_correlative.model_copy(
@@ -187,16 +198,6 @@ class LocalTrajectoryBuilder:
         self.num_scans = 0
         self.odometry_overruled = 0  # scans whose odometry prediction lost to the pose-only one
         self.rotation_kept = 0  # scans whose wide-angle match lost to the odometry heading
-        self._narrow_correlative = RealTimeCorrelativeMatcher(
-            options.real_time_correlative.model_copy(
-                update={
-                    "angular_search_window": min(
-                        options.rotation_doubt_angle,
-                        options.real_time_correlative.angular_search_window,
-                    )
-                }
-            )
-        )
         self.prior_overruled = 0
         self.last_skipped = 0  # blind scans matched around the pose before the last
         self.late_scans = 0  # blind scans taken as delivered out of capture order
