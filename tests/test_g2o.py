@@ -12,7 +12,7 @@ from hypothesis.extra.numpy import arrays
 
 from surveyor.core import se2
 from surveyor.core.errors import InputError
-from surveyor.core.pose_graph_data import PoseGraph2D, PoseGraph3D
+from surveyor.core.pose_graph_data import PoseGraph3D, PoseGraphFile
 from surveyor.io.g2o import read_g2o, read_g2o_2d, read_g2o_3d, write_g2o
 from surveyor.io.read_report import ReadReport
 from tests.conftest import need
@@ -41,7 +41,7 @@ def test_real_posegraph_counts(data_dir: Path, name: str) -> None:
     dim, nv, ne, edges_only = POSEGRAPHS[name]
     report = ReadReport(name)
     g = read_g2o(need(data_dir / "posegraph" / name), report)
-    assert isinstance(g, PoseGraph2D if dim == 2 else PoseGraph3D)
+    assert isinstance(g, PoseGraphFile if dim == 2 else PoseGraph3D)
     assert (g.num_vertices, g.num_edges, g.guess_from_edges) == (nv, ne, edges_only)
     assert report.total_skipped == 0
     assert np.allclose(g.information, np.swapaxes(g.information, 1, 2))
@@ -143,7 +143,7 @@ finite = st.floats(-1e6, 1e6, allow_nan=False, allow_subnormal=False)
 
 
 @st.composite
-def graphs_2d(draw: st.DrawFn) -> PoseGraph2D:
+def graphs_2d(draw: st.DrawFn) -> PoseGraphFile:
     n = draw(st.integers(2, 8))
     m = draw(st.integers(1, 10))
     ids = np.asarray(draw(st.lists(st.integers(0, 10**6), min_size=n, max_size=n, unique=True)))
@@ -154,7 +154,7 @@ def graphs_2d(draw: st.DrawFn) -> PoseGraph2D:
     iu = np.triu_indices(3)
     info[:, iu[0], iu[1]] = ut
     info[:, iu[1], iu[0]] = ut
-    return PoseGraph2D(
+    return PoseGraphFile(
         ids=ids.astype(np.int64),
         poses=draw(arrays(np.float64, (n, 3), elements=finite)),
         edge_i=ei.astype(np.int64),
@@ -167,7 +167,7 @@ def graphs_2d(draw: st.DrawFn) -> PoseGraph2D:
 
 @settings(max_examples=40, deadline=None)
 @given(g=graphs_2d())
-def test_roundtrip_2d(tmp_path_factory: pytest.TempPathFactory, g: PoseGraph2D) -> None:
+def test_roundtrip_2d(tmp_path_factory: pytest.TempPathFactory, g: PoseGraphFile) -> None:
     p = tmp_path_factory.mktemp("g2o") / "g.g2o"
     write_g2o(p, g)
     r = read_g2o_2d(p)

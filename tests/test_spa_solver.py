@@ -9,10 +9,10 @@ import scipy.sparse.linalg as spla
 from scipy.optimize import least_squares
 
 from surveyor.core import se2
-from surveyor.mapping.pose_graph.spa_solver import PoseGraph2D, SolverOptions, solve
+from surveyor.mapping.pose_graph.spa_solver import SolverOptions, SpaProblem, solve
 
 
-def _loop_graph(n: int, seed: int, noise: float) -> tuple[np.ndarray, PoseGraph2D]:
+def _loop_graph(n: int, seed: int, noise: float) -> tuple[np.ndarray, SpaProblem]:
     rng = np.random.default_rng(seed)
     th = np.linspace(0, 2 * np.pi, n, endpoint=False)
     gt = np.column_stack([10 * np.cos(th), 10 * np.sin(th), th + np.pi / 2])
@@ -21,11 +21,11 @@ def _loop_graph(n: int, seed: int, noise: float) -> tuple[np.ndarray, PoseGraph2
     keep = i != j
     i, j = i[keep], j[keep]
     z = se2.between(gt[i], gt[j]) + rng.normal(scale=[noise, noise, noise / 10], size=(len(i), 3))
-    L = PoseGraph2D.diagonal_sqrt_info(np.full(len(i), 1 / noise), np.full(len(i), 10 / noise))
+    L = SpaProblem.diagonal_sqrt_info(np.full(len(i), 1 / noise), np.full(len(i), 10 / noise))
     init = gt.copy()
     init[1:] += rng.normal(scale=[0.5, 0.5, 0.05], size=(n - 1, 3))
     init[0] = gt[0]
-    return gt, PoseGraph2D(init, i, j, z, L, np.zeros(len(i)))
+    return gt, SpaProblem(init, i, j, z, L, np.zeros(len(i)))
 
 
 def test_spa_recovers_ground_truth_on_a_noisy_loop() -> None:
@@ -67,7 +67,7 @@ def test_huber_loss_rejects_a_false_loop_closure() -> None:
     assert np.linalg.norm(g.poses[:, :2] - gt[:, :2], axis=1).max() < 0.1
 
 
-def _reference_solve(g: PoseGraph2D, opt: SolverOptions) -> None:
+def _reference_solve(g: SpaProblem, opt: SolverOptions) -> None:
     """The solver before the fixed-pattern assembly: COO triplets of JᵀWJ (numpy), a fresh
     CSC conversion and minimum-degree ordering each iteration. Same LM loop."""
     n = len(g.poses)
@@ -167,7 +167,7 @@ def test_fixed_pattern_assembly_matches_the_coo_reference(iterations: int) -> No
     g.z = np.vstack([g.z, se2.inverse(g.z[extra])])
     g.sqrt_info = np.vstack([g.sqrt_info, g.sqrt_info[extra]])
     g.huber = np.where(rng.random(len(g.i)) < 0.3, 2.0, 0.0)
-    ref = PoseGraph2D(g.poses.copy(), g.i, g.j, g.z, g.sqrt_info, g.huber)
+    ref = SpaProblem(g.poses.copy(), g.i, g.j, g.z, g.sqrt_info, g.huber)
     opt = SolverOptions(max_iterations=iterations)
     summary = solve(g, opt)
     _reference_solve(ref, opt)

@@ -11,10 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-I64 = NDArray[np.int64]
-F64 = NDArray[np.float64]
+from surveyor.core.arrays import F64, I64
 
 
 def _index_of(ids: I64, query: ArrayLike) -> I64:
@@ -33,7 +32,7 @@ def _index_of(ids: I64, query: ArrayLike) -> I64:
 
 
 @dataclass(slots=True)
-class PoseGraph2D:
+class PoseGraphFile:
     ids: I64  # (N,)
     poses: F64  # (N, 3) x y theta: the initial guess
     edge_i: I64  # (M,) vertex ids

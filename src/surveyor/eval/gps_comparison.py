@@ -20,16 +20,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.core.errors import InputError, SurveyorError
 from surveyor.core.messages import NavSatFix
 from surveyor.core.trajectory import Trajectory
 from surveyor.eval.alignment import Alignment, align_transform
 from surveyor.odometry.gps_enu import GpsTrack, fixes_to_enu
-
-F64 = NDArray[np.float64]
 
 
 @dataclass

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from surveyor.core import se2, se3
 from surveyor.core.errors import InputError
-from surveyor.core.pose_graph_data import PoseGraph2D, PoseGraph3D
+from surveyor.core.pose_graph_data import PoseGraph3D, PoseGraphFile
 from surveyor.io.read_report import ReadReport
 
 _NTOK = {"VERTEX_SE2": 5, "EDGE_SE2": 12, "VERTEX_SE3:QUAT": 9, "EDGE_SE3:QUAT": 31}
@@ -216,7 +216,7 @@ def _chain_guess(
 
 def read_g2o(
     path: str | Path, report: ReadReport | None = None, *, strict: bool = False
-) -> PoseGraph2D | PoseGraph3D:
+) -> PoseGraphFile | PoseGraph3D:
     """Read a 2D or 3D g2o file (the dimension of its first vertex/edge record)."""
     path = Path(path)
     report = report if report is not None else ReadReport(str(path))
@@ -237,7 +237,7 @@ def read_g2o(
             poses = np.asarray(guess, dtype=np.float64).reshape(-1, 3)
         else:
             poses = np.asarray(rows.v_vals, dtype=np.float64).reshape(-1, 3)
-        return PoseGraph2D(
+        return PoseGraphFile(
             ids=ids,
             poses=poses,
             edge_i=e_ij[:, 0].copy(),
@@ -272,9 +272,9 @@ def read_g2o(
     )
 
 
-def read_g2o_2d(path: str | Path, report: ReadReport | None = None, **kw: bool) -> PoseGraph2D:
+def read_g2o_2d(path: str | Path, report: ReadReport | None = None, **kw: bool) -> PoseGraphFile:
     g = read_g2o(path, report, **kw)
-    if not isinstance(g, PoseGraph2D):
+    if not isinstance(g, PoseGraphFile):
         raise InputError(str(path), "expected a 2D (SE2) graph, found SE3 records")
     return g
 
@@ -293,12 +293,12 @@ def _lines(tag: str, a: NDArray[np.int64], b: NDArray[np.float64]) -> list[str]:
     ]
 
 
-def write_g2o(path: str | Path, graph: PoseGraph2D | PoseGraph3D, vertices: bool = True) -> None:
+def write_g2o(path: str | Path, graph: PoseGraphFile | PoseGraph3D, vertices: bool = True) -> None:
     """Write a graph (numbers in shortest round-trip form, so write → read is exact).
 
     ``vertices=False`` writes edges (and FIX) only, like the edges-only benchmark files.
     """
-    if isinstance(graph, PoseGraph2D):
+    if isinstance(graph, PoseGraphFile):
         vtag, etag, d = "VERTEX_SE2", "EDGE_SE2", 3
         vvals = graph.poses
         evals = graph.measurements

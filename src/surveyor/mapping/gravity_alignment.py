@@ -27,14 +27,12 @@ from bisect import bisect_left
 from dataclasses import replace
 
 import numpy as np
-from numpy.typing import NDArray
 
 from surveyor.core import se3
+from surveyor.core.arrays import F64
 from surveyor.core.messages import Imu
 from surveyor.odometry.imu_mechanization import integrate_orientation
 from surveyor.sensors.scan_points import RangeData
-
-F64 = NDArray[np.float64]
 
 _BATCH = 256  # raw IMU samples integrated at a time (numba kernel on a batch, not per sample)
 _STARTUP_CHUNK = 10  # samples per call while the start-up gain changes

@@ -21,10 +21,10 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.mapping.gravity_alignment import GravityEstimator
 from surveyor.mapping.motion_filter import MotionFilter, MotionFilterOptions
 from surveyor.mapping.probability_grid import ProbabilityGrid
@@ -46,8 +46,6 @@ from surveyor.sensors.point_filters import (
     voxel_filter,
 )
 from surveyor.sensors.scan_points import RangeData
-
-F64 = NDArray[np.float64]
 
 
 class WithoutOdometryOptions(BaseModel):

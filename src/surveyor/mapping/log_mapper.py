@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.core.config import dump_config
 from surveyor.core.errors import InputError, TransformError
 from surveyor.core.messages import Imu, LaserScan, Odometry, TransformStamped, WheelState
@@ -48,7 +48,6 @@ from surveyor.sensors.sensor_pipeline import (
 )
 from surveyor.sensors.stamp_quality import burst_fraction
 
-F64 = NDArray[np.float64]
 Progress = Callable[[int, int, float], None]  # scans done, scans total, log seconds done
 
 

@@ -17,7 +17,7 @@ from surveyor.sensors.sensor_pipeline import SensorOptions
 from surveyor.sensors.virtual_imu import VirtualImuOptions
 
 
-class InputOptions(BaseModel):
+class MapInputOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
     scan_topic: str | None = None  # default: the first LaserScan topic
     odom_topic: str | None = None  # default: the first Odometry topic
@@ -70,7 +70,7 @@ def _map_sensors() -> SensorOptions:
 
 class MapConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    input: InputOptions = Field(default_factory=InputOptions)
+    input: MapInputOptions = Field(default_factory=MapInputOptions)
     sensors: SensorOptions = Field(default_factory=_map_sensors)
     range: RangeOptions = Field(default_factory=RangeOptions)
     local_slam: LocalSlamOptions = Field(default_factory=LocalSlamOptions)

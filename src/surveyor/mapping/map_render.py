@@ -5,14 +5,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import NDArray
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.mapping.probability_grid import ProbabilityGrid
 from surveyor.mapping.range_insertion import RangeDataInserter, RangeDataInserterOptions
 from surveyor.sensors.scan_points import RangeData
-
-F64 = NDArray[np.float64]
 
 
 def render_grid(

@@ -13,10 +13,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
-F64 = NDArray[np.float64]
+from surveyor.core.arrays import F64
 
 
 class OdometryLagOptions(BaseModel):
@@ -36,7 +35,7 @@ class OdometryLagOptions(BaseModel):
 
 
 @dataclass(frozen=True, slots=True)
-class LagEstimate:
+class OdometryLagEstimate:
     lag: float  # s to add to the odometry stamps
     cost: float  # robust mean squared heading-increment disagreement at that lag (rad²)
     cost_at_current: float
@@ -62,7 +61,7 @@ def estimate_lag(
     odom_heading: F64,
     current: float,
     options: OdometryLagOptions,
-) -> LagEstimate | None:
+) -> OdometryLagEstimate | None:
     """The best lag over the window, or None when the window turns too little to tell."""
     if len(scan_t) < options.min_scans or len(odom_t) < 2:
         return None
@@ -75,7 +74,7 @@ def estimate_lag(
     best = int(np.argmin(cost[:-1]))
     c_best, c_now = float(cost[best]), float(cost[-1])
     conf = 0.0 if c_now <= 0 else float(np.clip(1.0 - c_best / c_now, 0.0, 1.0))
-    return LagEstimate(float(lags[best]), c_best, c_now, conf)
+    return OdometryLagEstimate(float(lags[best]), c_best, c_now, conf)
 
 
 class OdometryLagTracker:
@@ -86,8 +85,8 @@ class OdometryLagTracker:
         self._t: list[float] = []
         self._h: list[float] = []
         self._since = 0
-        self.latest: LagEstimate | None = None
-        self.adopted: LagEstimate | None = None  # the estimate behind the lag in use
+        self.latest: OdometryLagEstimate | None = None
+        self.adopted: OdometryLagEstimate | None = None  # the estimate behind the lag in use
 
     def add(self, stamp: float, heading: float) -> None:
         self._t.append(stamp)

@@ -22,6 +22,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from surveyor.core.arrays import F32, F64
+
 MIN_PROBABILITY = 0.1
 MAX_PROBABILITY = 0.9
 UNKNOWN_VALUE = 0
@@ -30,8 +32,6 @@ UPDATE_MARKER = 32768
 TABLE_SIZE = 32768
 
 U16 = NDArray[np.uint16]
-F32 = NDArray[np.float32]
-F64 = NDArray[np.float64]
 
 
 def odds(p: float | F64) -> float | F64:

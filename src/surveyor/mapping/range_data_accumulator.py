@@ -15,12 +15,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.sensors.scan_points import RangeData
 
-F64 = NDArray[np.float64]
 # (t_part, t_last) → the tracking frame at t_part as a pose in the tracking frame at t_last
 RelativeMotion = Callable[[float, float], F64]
 

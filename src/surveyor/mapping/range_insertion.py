@@ -18,14 +18,13 @@ import numpy as np
 from numba import njit
 from pydantic import BaseModel, ConfigDict, Field
 
+from surveyor.core.arrays import F64
 from surveyor.mapping.probability_grid import (
     UPDATE_MARKER,
     ProbabilityGrid,
     compute_update_table,
     odds,
 )
-
-F64 = np.ndarray
 
 
 class RangeDataInserterOptions(BaseModel):

@@ -16,10 +16,9 @@ from collections.abc import Sequence
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from surveyor.core.arrays import F64
 from surveyor.mapping.probability_grid import ProbabilityGrid
 from surveyor.mapping.range_insertion import RangeDataInserter, RangeDataInserterOptions
-
-F64 = np.ndarray
 
 
 class SubmapsOptions(BaseModel):

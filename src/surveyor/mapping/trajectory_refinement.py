@@ -28,13 +28,12 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.mapping.map_render import render_grid
-from surveyor.mapping.pose_graph.spa_solver import PoseGraph2D, SolverOptions, solve
+from surveyor.mapping.pose_graph.spa_solver import SolverOptions, SpaProblem, solve
 from surveyor.mapping.range_insertion import RangeDataInserterOptions
 from surveyor.mapping.scan_matching.least_squares import LeastSquaresOptions, match_batch
 from surveyor.sensors.scan_points import RangeData
-
-F64 = NDArray[np.float64]
 
 
 class RefinementOptions(BaseModel):
@@ -120,7 +119,7 @@ def refine_trajectory(
     )
     # The chain keeps the motion the scans had before refinement, in every round.
     chain = se2.between(cur[:-1], cur[1:])
-    chain_sqrt = PoseGraph2D.diagonal_sqrt_info(
+    chain_sqrt = SpaProblem.diagonal_sqrt_info(
         np.full(n - 1, options.chain_translation_weight),
         np.full(n - 1, options.chain_rotation_weight),
     )
@@ -134,7 +133,7 @@ def refine_trajectory(
         grid = render_grid(cur[node_rows], node_scans, options.resolution, inserter)
         m = match_batch(grid, pts, offsets, cur, matcher)
         sqrt_info = _sqrt_information(m.information, counts, options.min_points)
-        problem = PoseGraph2D(
+        problem = SpaProblem(
             np.vstack([np.zeros((1, 3)), cur]),
             ei,
             ej,

@@ -11,12 +11,11 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from surveyor.core.arrays import F64
 from surveyor.core.errors import ConfigError
 from surveyor.odometry.wheel_params import WheelParams
-
-F64 = NDArray[np.float64]
 
 # Which sample's value stands for the interval between two samples:
 # "end" — the later one: a speed measured over the interval ending at its stamp (encoders; the

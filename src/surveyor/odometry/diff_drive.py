@@ -11,9 +11,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.odometry.wheel_params import WheelParams
-
-F64 = NDArray[np.float64]
 
 # Below these the step counts as straight / as turning in place (Eq. 9 / Eq. 10).
 STRAIGHT_EPS = 1e-12  # rad of heading change

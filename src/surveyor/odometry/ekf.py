@@ -38,13 +38,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.odometry.fusion_config import FilterOptions, InitialStd, ProcessNoise
 from surveyor.odometry.gating import ChiSquaredGate, mahalanobis2
 
-F64 = NDArray[np.float64]
 MeasurementFn = Callable[[F64], F64]  # (m, n) states -> (m, k) predicted measurements
 
 

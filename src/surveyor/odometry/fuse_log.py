@@ -42,9 +42,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from surveyor.core import se3
+from surveyor.core.arrays import F64
 from surveyor.core.errors import InputError
 from surveyor.core.messages import Imu, Message, NavSatFix, Odometry, PoseStamped
 from surveyor.core.trajectory import Trajectory
@@ -66,7 +66,6 @@ from surveyor.odometry.rep105_fusion import Rep105Fusion
 # FusionTopics and detect_topics are part of this module's API (fuse_messages takes topics)
 __all__ = ["FusionResult", "FusionTopics", "detect_topics", "fuse_log", "fuse_messages"]
 
-F64 = NDArray[np.float64]
 Progress = Callable[[int, int, float], None]  # (messages done, messages expected, log seconds)
 
 NONFINITE_POSE = "pose with non-finite values"

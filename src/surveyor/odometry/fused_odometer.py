@@ -25,9 +25,9 @@ import math
 from collections import Counter
 
 import numpy as np
-from numpy.typing import NDArray
 
 from surveyor.core import se3
+from surveyor.core.arrays import F64
 from surveyor.core.messages import Imu, Message, Odometry, WheelState
 from surveyor.odometry.fusion_config import FusionConfig
 from surveyor.odometry.fusion_inputs import (
@@ -40,8 +40,6 @@ from surveyor.odometry.fusion_inputs import (
 from surveyor.odometry.reorder_buffer import ReorderBuffer
 from surveyor.odometry.rep105_fusion import Rep105Fusion
 from surveyor.odometry.wheel_params import WheelParams
-
-F64 = NDArray[np.float64]
 
 BAD_STAMP = "non-finite header stamp"
 UNSUPPORTED = "not an Odometry, WheelState or Imu message"

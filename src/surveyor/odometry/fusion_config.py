@@ -21,7 +21,7 @@ class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
-class InputOptions(_Section):
+class FusionInputOptions(_Section):
     odom_topic: str | None = None  # Odometry or WheelState; default: first Odometry, else wheels
     imu_topic: str | None = None  # default: the first Imu topic
     gps_topic: str | None = None  # default: the first NavSatFix topic
@@ -168,7 +168,7 @@ class CompareOptions(_Section):
 
 
 class FusionConfig(_Section):
-    input: InputOptions = Field(default_factory=InputOptions)
+    input: FusionInputOptions = Field(default_factory=FusionInputOptions)
     filter: FilterOptions = Field(default_factory=FilterOptions)
     fuse: FuseOptions = Field(default_factory=FuseOptions)
     process_noise: ProcessNoise = Field(default_factory=ProcessNoise)

@@ -9,13 +9,11 @@ from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from surveyor.core import se2, se3
+from surveyor.core.arrays import F64
 from surveyor.core.messages import Imu, Message, Odometry, WheelState
 from surveyor.odometry.fusion_config import FusionConfig
-
-F64 = NDArray[np.float64]
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 NONFINITE_ODOM = "odometry with non-finite values"

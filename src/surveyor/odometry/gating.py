@@ -15,10 +15,9 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.stats import chi2
 
-F64 = NDArray[np.float64]
+from surveyor.core.arrays import F64
 
 
 @lru_cache(maxsize=64)

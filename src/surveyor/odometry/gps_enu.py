@@ -19,11 +19,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pymap3d
-from numpy.typing import NDArray
 
+from surveyor.core.arrays import F64
 from surveyor.core.messages import NavSatFix
-
-F64 = NDArray[np.float64]
 
 DROP_STATUS = "fix status below min_status"
 DROP_COVARIANCE = "horizontal std above max_horizontal_std"

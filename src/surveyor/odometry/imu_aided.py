@@ -5,14 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
 
+from surveyor.core.arrays import F64
 from surveyor.core.errors import SurveyorError
 from surveyor.core.messages import Imu
 from surveyor.core.trajectory import Trajectory
 from surveyor.odometry.planar_integration import integrate
-
-F64 = NDArray[np.float64]
 
 
 @dataclass

@@ -36,10 +36,10 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from surveyor.core import se2, se3
+from surveyor.core.arrays import F64
 from surveyor.core.errors import SurveyorError
 from surveyor.core.messages import Imu
 
-F64 = NDArray[np.float64]
 GRAVITY = 9.80665
 GyroIntegration = Literal["exact", "first_order"]
 AccelIntegration = Literal["trapezoid", "euler"]

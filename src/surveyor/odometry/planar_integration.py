@@ -21,12 +21,11 @@ import math
 from typing import Literal, get_args
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.core.errors import ConfigError
-
-F64 = NDArray[np.float64]
 
 Integrator = Literal["euler", "rk2", "exact"]
 INTEGRATORS: tuple[str, ...] = get_args(Integrator)

@@ -9,12 +9,10 @@ are then wildly wrong.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.odometry.odometry_buffer import OdometryBuffer
-
-F64 = NDArray[np.float64]
 
 
 class PoseExtrapolator:

@@ -12,17 +12,15 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from numpy.typing import NDArray
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.odometry.ekf import PlanarFilter, make_filter
 from surveyor.odometry.fusion_config import FusionConfig
 from surveyor.odometry.fusion_inputs import WheelSample
 from surveyor.odometry.gating import ChiSquaredGate
 from surveyor.odometry.gps_enu import EnuFix
 from surveyor.odometry.rest_gyro_bias import RestGyroBias
-
-F64 = NDArray[np.float64]
 
 
 def fit_se2(src: F64, dst: F64) -> tuple[F64, float]:

@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
+from surveyor.core.arrays import F64
 from surveyor.odometry.fusion_config import ImuOptions
-
-F64 = NDArray[np.float64]
 
 
 class _RecentRows:

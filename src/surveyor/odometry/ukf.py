@@ -12,14 +12,12 @@ gate counts are comparable between the two.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.odometry.ekf import Measurement, PlanarFilter, propagate, residual
 from surveyor.odometry.fusion_config import FilterOptions, InitialStd, ProcessNoise
 from surveyor.odometry.gating import ChiSquaredGate, mahalanobis2
-
-F64 = NDArray[np.float64]
 
 
 def _sqrt_psd(a: F64) -> F64:

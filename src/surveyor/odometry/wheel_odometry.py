@@ -23,13 +23,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from surveyor.core import se3
+from surveyor.core.arrays import F64
 from surveyor.core.messages import Odometry, WheelState
 from surveyor.odometry.ackermann import Hold, ackermann_increments
 from surveyor.odometry.diff_drive import body_increments, wheel_increments_from_ticks
 from surveyor.odometry.planar_integration import Integrator, integrate, integrate_step
 from surveyor.odometry.wheel_params import WheelParams
 
-F64 = NDArray[np.float64]
 WheelMode = Literal["ticks", "speed"]
 
 NO_READING = "wheel state without ticks or speed"

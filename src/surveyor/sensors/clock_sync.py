@@ -44,6 +44,7 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.signal import correlate
 
+from surveyor.core.arrays import F64
 from surveyor.core.messages import (
     Imu,
     LaserScan,
@@ -53,7 +54,6 @@ from surveyor.core.messages import (
     TransformStamped,
 )
 
-F64 = NDArray[np.float64]
 SyncMethod = Literal["auto", "first", "receive", "motion", "none"]
 
 _RECEIVE_JITTER_SCALE_S = 0.01  # spread at which a receive estimate gets confidence 0.5
@@ -276,7 +276,7 @@ class YawSignal:
 
 
 @dataclass(slots=True)
-class LagEstimate:
+class ClockLagEstimate:
     """Result of aligning a target's yaw rate with a partner's on the partner's (shifted) clock."""
 
     lag: float  # s to add to the target's (already shifted) stamps
@@ -340,7 +340,7 @@ def _xcorr(a: F64, b: F64) -> F64:
 
 def estimate_lag(
     partner: YawSignal, target: YawSignal, opt: ClockSyncOptions, check_halves: bool = True
-) -> LagEstimate:
+) -> ClockLagEstimate:
     """Lag ``L`` maximizing the fit of partner rate(t) by target rate(t - L), ``|L| <= max_lag``.
 
     Both signals must already be on (about) the same clock. The normalized cross-correlation
@@ -361,13 +361,13 @@ def estimate_lag(
     end = max(partner.t[-1], target.t[-1]) + h
     span = end - start
     if not math.isfinite(span) or span <= 0:
-        return LagEstimate(0.0, 0.0, 0.0, 0.0, False, "no common time span")
+        return ClockLagEstimate(0.0, 0.0, 0.0, 0.0, False, "no common time span")
     dt = max(opt.motion_grid_s, span / _MAX_GRID)
     grid = start + dt * np.arange(int(span / dt) + 1)
     mp = _valid_on_grid(partner.t, grid, h)
     mq = _valid_on_grid(target.t, grid, h)
     if mp.sum() < 3 or mq.sum() < 3:
-        return LagEstimate(0.0, 0.0, 0.0, 0.0, False, "too few samples")
+        return ClockLagEstimate(0.0, 0.0, 0.0, 0.0, False, "too few samples")
     p = _diff_on_grid(partner.t, partner.heading, grid, h)
     p = np.where(mp, p - p[mp].mean(), 0.0)
     q = _diff_on_grid(target.t, target.heading, grid, h)
@@ -387,7 +387,7 @@ def estimate_lag(
             why = "too little turning (no yaw-rate variation)"
         else:
             why = f"overlap {overlap:.1f} s too short"
-        return LagEstimate(0.0, 0.0, 0.0, overlap, False, why)
+        return ClockLagEstimate(0.0, 0.0, 0.0, overlap, False, why)
     r = np.zeros_like(num)
     r[usable] = num[usable] / np.sqrt(e_p[usable] * e_q[usable])
     k = int(np.argmax(np.abs(r)))
@@ -402,7 +402,7 @@ def estimate_lag(
     m = k - max_m
     common = mp & (np.roll(mq, m) if abs(m) < n else np.zeros_like(mq))
     excitation = float(np.std(p[common])) if common.any() else 0.0
-    est = LagEstimate(lag, peak, excitation, float(both[k]) * dt, True)
+    est = ClockLagEstimate(lag, peak, excitation, float(both[k]) * dt, True)
     if excitation < opt.min_yaw_rate_std:
         est.ok, est.why = False, f"too little turning (yaw-rate spread {excitation:.3f} rad/s)"
     elif abs(peak) < opt.min_correlation:
@@ -415,7 +415,7 @@ def estimate_lag(
 
 
 def _check_halves(
-    partner: YawSignal, target: YawSignal, opt: ClockSyncOptions, est: LagEstimate
+    partner: YawSignal, target: YawSignal, opt: ClockSyncOptions, est: ClockLagEstimate
 ) -> None:
     lo, hi = max(partner.t[0], target.t[0]), min(partner.t[-1], target.t[-1])
     if hi - lo < 2.0 * opt.min_overlap_s:

@@ -20,7 +20,8 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict
 
-F64 = NDArray[np.float64]
+from surveyor.core.arrays import F64
+
 Mask = NDArray[np.bool_]
 Index = NDArray[np.intp]
 

@@ -21,12 +21,11 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from surveyor.core.arrays import F64
 from surveyor.core.errors import TransformError
 from surveyor.core.messages import LaserScan, PointCloud
 from surveyor.core.transform_tree import TransformTree
 from surveyor.sensors.cloud_to_scan import VirtualScanOptions, points_to_ranges
-
-F64 = NDArray[np.float64]
 
 
 @dataclass(slots=True)

@@ -5,12 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.core.messages import LaserScan
-
-F64 = NDArray[np.float64]
 
 
 @dataclass(slots=True)

@@ -8,10 +8,9 @@ import pymap3d
 from numpy.typing import NDArray
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.sim.config import GpsConfig
 from surveyor.sim.robots import Motion
-
-F64 = NDArray[np.float64]
 
 
 def map_to_enu(xy: F64, heading: float) -> F64:

@@ -9,12 +9,10 @@ reports in its own frame. No orientation is reported.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
+from surveyor.core.arrays import F64
 from surveyor.sim.config import ImuConfig
 from surveyor.sim.robots import Motion
-
-F64 = NDArray[np.float64]
 
 
 def imu_samples(

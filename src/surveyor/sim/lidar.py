@@ -6,14 +6,11 @@ import math
 
 import numpy as np
 from numba import njit
-from numpy.typing import NDArray
 
 from surveyor.core import se2
+from surveyor.core.arrays import F32, F64
 from surveyor.sim.config import LidarConfig
 from surveyor.sim.robots import Motion
-
-F32 = NDArray[np.float32]
-F64 = NDArray[np.float64]
 
 
 @njit(cache=True)

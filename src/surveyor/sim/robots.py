@@ -16,10 +16,9 @@ from numba import njit
 from numpy.typing import NDArray
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.sim.config import RobotConfig
 from surveyor.sim.route import Path
-
-F64 = NDArray[np.float64]
 
 DIFF_DRIVE = 0
 ACKERMANN = 1

@@ -6,11 +6,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from surveyor.core.arrays import F64
 from surveyor.sim.worlds import World
-
-F64 = NDArray[np.float64]
 
 
 @dataclass(slots=True)

@@ -24,9 +24,9 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-from numpy.typing import NDArray
 
 from surveyor.core import se2, se3
+from surveyor.core.arrays import F64
 from surveyor.core.messages import (
     Imu,
     LaserScan,
@@ -46,7 +46,6 @@ from surveyor.sim.route import route_path
 from surveyor.sim.wheels import WheelMeasurements, measure_wheels, ticks_at
 from surveyor.sim.worlds import World
 
-F64 = NDArray[np.float64]
 Item = Message | Sequence[TransformStamped]
 Event = tuple[float, int, str, Item]  # (true time, stream priority, topic, message)
 

@@ -12,12 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from surveyor.core.arrays import F64
 from surveyor.sim.config import OdometryConfig, RobotConfig
 from surveyor.sim.robots import Motion, arc
-
-F64 = NDArray[np.float64]
 
 
 @dataclass(slots=True)

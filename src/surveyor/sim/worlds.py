@@ -18,11 +18,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
 
+from surveyor.core.arrays import F64
 from surveyor.core.errors import ConfigError
-
-F64 = NDArray[np.float64]
 
 
 @dataclass(slots=True)

@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from surveyor.core.arrays import F64
 from surveyor.io.map_files import OccupancyMap
 
-F64 = NDArray[np.float64]
 UNKNOWN_SHADE = 205 / 255  # map_saver's unknown grey
 # matplotlib's default cycle minus grey, which would vanish on the unknown cells
 COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2")

@@ -9,19 +9,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.mapping.scan_matching.branch_and_bound import (
     BranchAndBoundMatcher,
     BranchAndBoundOptions,
 )
 from surveyor.mapping.scan_matching.least_squares import LeastSquaresMatcher, LeastSquaresOptions
 from surveyor.mapping.submaps import Submap
-
-F64 = NDArray[np.float64]
 
 
 class ConstraintBuilderOptions(BaseModel):

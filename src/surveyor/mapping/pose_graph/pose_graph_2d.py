@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
 from surveyor.core import se2
+from surveyor.core.arrays import F64
 from surveyor.mapping.pose_graph.constraint_builder import (
     ConstraintBuilder,
     ConstraintBuilderOptions,
@@ -34,15 +35,13 @@ from surveyor.mapping.pose_graph.search_distance import (
     window_for,
 )
 from surveyor.mapping.pose_graph.spa_solver import (
-    PoseGraph2D,
     SolverOptions,
     SolveSummary,
+    SpaProblem,
     solve,
 )
 from surveyor.mapping.submaps import Submap
 from surveyor.sensors.point_filters import AdaptiveVoxelFilterOptions, adaptive_voxel_filter
-
-F64 = NDArray[np.float64]
 
 
 class PoseGraphOptions(BaseModel):
@@ -120,7 +119,7 @@ class _BackgroundSolve:
     """A periodic solve running on a snapshot of the graph."""
 
     future: Future[tuple[SolveSummary, float]]  # summary and the solve's CPU seconds
-    problem: PoseGraph2D  # its poses become the optimized ones
+    problem: SpaProblem  # its poses become the optimized ones
     num_submaps: int  # submaps and nodes in the snapshot
     num_nodes: int
     newest_node_pose: F64  # global pose of the snapshot's newest node before the solve
@@ -128,7 +127,7 @@ class _BackgroundSolve:
     build_seconds: float  # main-thread time spent building the snapshot
 
 
-def _timed_solve(problem: PoseGraph2D, options: SolverOptions) -> tuple[SolveSummary, float]:
+def _timed_solve(problem: SpaProblem, options: SolverOptions) -> tuple[SolveSummary, float]:
     """The worker thread's job. It runs at the lowest CPU priority: on a machine with a spare
     core it gets that core, on a busy one it does not slow mapping down, and once mapping waits
     for it (the main thread blocks) it has mapping's core."""
@@ -366,7 +365,7 @@ class PoseGraph:
         pending.append((c, correction))
 
     # --- optimization -----------------------------------------------------------------------
-    def _problem(self) -> tuple[PoseGraph2D, int]:
+    def _problem(self) -> tuple[SpaProblem, int]:
         o = self.options
         n_sub = len(self.submaps)
         poses = np.vstack(
@@ -419,12 +418,12 @@ class PoseGraph:
         fixed = np.zeros(len(poses), dtype=bool)
         if n_sub:
             fixed[0] = True
-        g = PoseGraph2D(
+        g = SpaProblem(
             poses,
             np.concatenate(parts_i),
             np.concatenate(parts_j),
             np.concatenate(parts_z),
-            PoseGraph2D.diagonal_sqrt_info(np.concatenate(parts_tw), np.concatenate(parts_rw)),
+            SpaProblem.diagonal_sqrt_info(np.concatenate(parts_tw), np.concatenate(parts_rw)),
             np.concatenate(parts_h),
             fixed,
         )

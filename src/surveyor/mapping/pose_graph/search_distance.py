@@ -21,12 +21,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-F64 = NDArray[np.float64]
+from surveyor.core.arrays import F64
 
 
 class SearchWindowOptions(BaseModel):

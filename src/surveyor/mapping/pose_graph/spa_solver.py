@@ -18,7 +18,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict
 
-F64 = NDArray[np.float64]
+from surveyor.core.arrays import F64
 
 
 class SolverOptions(BaseModel):
@@ -30,7 +30,7 @@ class SolverOptions(BaseModel):
 
 
 @dataclass
-class PoseGraph2D:
+class SpaProblem:
     """Variables and edges of a 2D pose graph as plain arrays."""
 
     poses: F64  # (N, 3)
@@ -247,7 +247,7 @@ def _fill_reducing_order(va: NDArray[np.int64], vb: NDArray[np.int64], n_free: i
     return spla.splu(m, **_LU_OPTIONS, permc_spec="MMD_AT_PLUS_A").perm_c
 
 
-def solve(graph: PoseGraph2D, options: SolverOptions | None = None) -> SolveSummary:
+def solve(graph: SpaProblem, options: SolverOptions | None = None) -> SolveSummary:
     """Optimise ``graph.poses`` in place with Levenberg–Marquardt; returns the cost history."""
     opt = options or SolverOptions()
     n = len(graph.poses)

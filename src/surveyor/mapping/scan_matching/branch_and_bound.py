@@ -40,6 +40,7 @@ import numpy as np
 from numba import njit
 from pydantic import BaseModel, ConfigDict, Field
 
+from surveyor.core.arrays import F64
 from surveyor.mapping.probability_grid import (
     MAX_PROBABILITY,
     MIN_PROBABILITY,
@@ -54,7 +55,6 @@ from surveyor.mapping.scan_matching.discrete_scans import (
     shrink_to_grid,
 )
 
-F64 = np.ndarray
 _SPAN = MAX_PROBABILITY - MIN_PROBABILITY
 # Queued nodes before best-first search turns depth-first (~21 bytes each: 44 MB).
 _MAX_HEAP = 1 << 21

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-F64 = np.ndarray
+from surveyor.core.arrays import F64
 
 # Slightly below the one-cell step so rounding never leaves a gap (Cartographer uses the same).
 _SAFETY_MARGIN = 1.0 - 1e-3

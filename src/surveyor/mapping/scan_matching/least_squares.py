@@ -25,9 +25,8 @@ import numpy as np
 from numba import njit, prange
 from pydantic import BaseModel, ConfigDict, Field
 
+from surveyor.core.arrays import F64
 from surveyor.mapping.probability_grid import MIN_PROBABILITY, VALUE_TO_PROBABILITY, ProbabilityGrid
-
-F64 = np.ndarray
 
 
 class LeastSquaresOptions(BaseModel):

@@ -15,10 +15,9 @@ import numpy as np
 from numba import njit
 from pydantic import BaseModel, ConfigDict, Field
 
+from surveyor.core.arrays import F64
 from surveyor.mapping.probability_grid import MIN_PROBABILITY, VALUE_TO_PROBABILITY, ProbabilityGrid
 from surveyor.mapping.scan_matching.discrete_scans import discretise_scans, make_search_window
-
-F64 = np.ndarray
 
 
 class RealTimeCorrelativeOptions(BaseModel):
