@@ -31,8 +31,10 @@ from surveyor.core.config import load_config
 from surveyor.core.messages import Message
 from surveyor.core.trajectory import Trajectory
 from surveyor.eval.gps_comparison import compare_estimates
-from surveyor.odometry.fuse_log import FusionResult, FusionTopics, fuse_log, fuse_messages
 from surveyor.odometry.fusion_config import FusionConfig
+from surveyor.odometry.fusion_run import FusionResult, fuse_messages
+from surveyor.odometry.fusion_topics import FusionTopics
+from surveyor.pipelines.odometry_job import fuse_log
 from surveyor.sim.config import SimConfig
 from surveyor.sim.simulate import SimResult, simulate
 from surveyor.sim.worlds import get_world
@@ -144,74 +146,64 @@ def sim_rows(kind: str, seconds: float, seed: int) -> list[dict[str, Any]]:
     return rows
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--data", type=Path, required=True, help="the shared data folder")
-    ap.add_argument("--sim-seconds", type=float, default=300.0)
-    ap.add_argument("--seed", type=int, default=7)
-    ap.add_argument("--no-write", action="store_true", help="do not update RESULTS.md")
-    args = ap.parse_args()
-
+def _husky_lines(husky: Path) -> list[str]:
+    """The Husky section: every estimate against the log's GPS."""
+    rows = husky_rows(husky)
     lines = [
-        f"Command: `make bench-fusion` (= `.venv/bin/python benchmarks/bench_fusion.py --data "
-        f"{args.data}`); default `FusionConfig` unless stated.  ",
-        f"Date: {dt.date.today().isoformat()}; Python {platform.python_version()}, "
-        f"{os.cpu_count()} cores ({platform.machine()}, shared with other jobs). Wall time is "
-        "the whole `fuse_log` pass (reading + both filters + the IMU-aided track), one run.",
+        f"**{HUSKY}** (Clearpath Husky, 395 s, ~395 m outdoors): error vs. its own GPS "
+        "(`/fix`, 989 fixes, ENU about the first fix, SE(2)-aligned per estimate; "
+        "seed 002 Table 4.1 statistics). *wheel*: the robot's `/odom` poses; *imu_aided*: "
+        "wheel speed along the IMU yaw (`yaw_from_imu`, gyro bias = mean over the samples "
+        "where the wheels stood still, else over quiet IMU windows, taken over the whole "
+        "log, so not causal); *fused*: the odom-frame filter, wheel speed + IMU yaw rate "
+        "(gyro bias: a causal running estimate at rest and on quiet straight stretches), "
+        "**no GPS**.  ",
+        "\\* the global (map → odom) filter fuses this same GPS: its error is not an "
+        "independent check and is compared unaligned (it lives in ENU).",
+        "",
+        "| estimate | mean (m) | max (m) | std (m) | fixes | gate rejections | wall (s) |"
+        " real-time factor |",
+        "|---|---:|---:|---:|---:|---|---:|---:|",
+    ]
+    for r in rows:
+        wall = f"{r['wall']:.2f}" if r["wall"] is not None else ""
+        rtf = f"{r['rtf']:.0f}x" if r["wall"] is not None else ""
+        lines.append(
+            f"| {r['estimate']} | {r['mean']:.3f} | {r['max']:.3f} | {r['std']:.3f} | "
+            f"{r['fixes']} | {r['gate']} | {wall} | {rtf} |"
+        )
+        print(
+            f"husky {r['estimate']:44s} mean {r['mean']:.3f} max {r['max']:.3f} "
+            f"std {r['std']:.3f} gate [{r['gate']}]"
+        )
+    lines.append("")
+    return lines
+
+
+def _jackal_lines(jackal: Path) -> list[str]:
+    """The Jackal line: counts, gate rejections, rest gyro bias, wall time."""
+    r, wall = _timed_fuse(jackal)
+    rep = r.report()
+    read = ", ".join(f"{t} {n}" for t, n in rep["messages_read"].items())
+    rest = rep["rest_gyro_bias"]
+    gate = ", ".join(f"{k} {v}" for k, v in rep["gate_rejections"]["odom"].items())
+    lines = [
+        f"**{JACKAL}** (no GPS): read {read}; skipped {sum(r.skipped.values())}; gate "
+        f"rejections {gate}; gyro bias at rest "
+        f"{rest['rad_s']:.4f} rad/s from {rest['rest_samples']} samples; "
+        f"{wall:.2f} s wall ({rep['log_seconds'] / wall:.0f}x real time).",
         "",
     ]
-    husky = args.data / HUSKY
-    if husky.exists():
-        rows = husky_rows(husky)
-        lines += [
-            f"**{HUSKY}** (Clearpath Husky, 395 s, ~395 m outdoors): error vs. its own GPS "
-            "(`/fix`, 989 fixes, ENU about the first fix, SE(2)-aligned per estimate; "
-            "seed 002 Table 4.1 statistics). *wheel*: the robot's `/odom` poses; *imu_aided*: "
-            "wheel speed along the IMU yaw (`yaw_from_imu`, gyro bias = mean over the samples "
-            "where the wheels stood still, else over quiet IMU windows, taken over the whole "
-            "log, so not causal); *fused*: the odom-frame filter, wheel speed + IMU yaw rate "
-            "(gyro bias: a causal running estimate at rest and on quiet straight stretches), "
-            "**no GPS**.  ",
-            "\\* the global (map → odom) filter fuses this same GPS: its error is not an "
-            "independent check and is compared unaligned (it lives in ENU).",
-            "",
-            "| estimate | mean (m) | max (m) | std (m) | fixes | gate rejections | wall (s) |"
-            " real-time factor |",
-            "|---|---:|---:|---:|---:|---|---:|---:|",
-        ]
-        for r in rows:
-            wall = f"{r['wall']:.2f}" if r["wall"] is not None else ""
-            rtf = f"{r['rtf']:.0f}x" if r["wall"] is not None else ""
-            lines.append(
-                f"| {r['estimate']} | {r['mean']:.3f} | {r['max']:.3f} | {r['std']:.3f} | "
-                f"{r['fixes']} | {r['gate']} | {wall} | {rtf} |"
-            )
-            print(
-                f"husky {r['estimate']:44s} mean {r['mean']:.3f} max {r['max']:.3f} "
-                f"std {r['std']:.3f} gate [{r['gate']}]"
-            )
-        lines.append("")
-    else:
-        print(f"{husky} missing, skipped")
-    jackal = args.data / JACKAL
-    if jackal.exists():
-        r, wall = _timed_fuse(jackal)
-        rep = r.report()
-        read = ", ".join(f"{t} {n}" for t, n in rep["messages_read"].items())
-        rest = rep["rest_gyro_bias"]
-        gate = ", ".join(f"{k} {v}" for k, v in rep["gate_rejections"]["odom"].items())
-        lines += [
-            f"**{JACKAL}** (no GPS): read {read}; skipped {sum(r.skipped.values())}; gate "
-            f"rejections {gate}; gyro bias at rest "
-            f"{rest['rad_s']:.4f} rad/s from {rest['rest_samples']} samples; "
-            f"{wall:.2f} s wall ({rep['log_seconds'] / wall:.0f}x real time).",
-            "",
-        ]
-        print(f"jackal: {read}; {wall:.2f} s")
-    sim = sim_rows("diff_drive", args.sim_seconds, args.seed)
-    sim += sim_rows("ackermann", args.sim_seconds, args.seed)
-    lines += [
-        f"**Simulated** (`surveyor.sim`, loop world, seed {args.seed}, lidar off; default "
+    print(f"jackal: {read}; {wall:.2f} s")
+    return lines
+
+
+def _sim_lines(seconds: float, seed: int) -> list[str]:
+    """The simulated runs against exact ground truth."""
+    sim = sim_rows("diff_drive", seconds, seed)
+    sim += sim_rows("ackermann", seconds, seed)
+    lines = [
+        f"**Simulated** (`surveyor.sim`, loop world, seed {seed}, lidar off; default "
         "noise: diff-drive wheels 0.2 % left scale + 0.0005 m/s right bias + 0.01 m/s noise, "
         "Ackermann 1 % speed scale + 0.002 rad steering bias; gyro bias 0.001 rad/s + "
         "0.002 rad/s noise at 100 Hz). Error against exact ground truth in the odom frame. "
@@ -238,6 +230,34 @@ def main() -> None:
             f"sim {r['run']:32s} {r['estimate']:10s} heading rms {r['heading_rms']:.2f}° "
             f"final {r['heading_final']:.2f}° pos max {r['pos_max']:.3f} m"
         )
+    return lines
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--data", type=Path, required=True, help="the shared data folder")
+    ap.add_argument("--sim-seconds", type=float, default=300.0)
+    ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--no-write", action="store_true", help="do not update RESULTS.md")
+    args = ap.parse_args()
+
+    lines = [
+        f"Command: `make bench-fusion` (= `.venv/bin/python benchmarks/bench_fusion.py --data "
+        f"{args.data}`); default `FusionConfig` unless stated.  ",
+        f"Date: {dt.date.today().isoformat()}; Python {platform.python_version()}, "
+        f"{os.cpu_count()} cores ({platform.machine()}, shared with other jobs). Wall time is "
+        "the whole `fuse_log` pass (reading + both filters + the IMU-aided track), one run.",
+        "",
+    ]
+    husky = args.data / HUSKY
+    if husky.exists():
+        lines += _husky_lines(husky)
+    else:
+        print(f"{husky} missing, skipped")
+    jackal = args.data / JACKAL
+    if jackal.exists():
+        lines += _jackal_lines(jackal)
+    lines += _sim_lines(args.sim_seconds, args.seed)
     if args.no_write:
         return
     if not husky.exists() and not jackal.exists():

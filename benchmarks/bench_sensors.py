@@ -37,9 +37,10 @@ from results_file import RESULTS, write_section
 from surveyor.core.messages import Imu, LaserScan, Message, Odometry
 from surveyor.io.log_reader import open_log
 from surveyor.io.ros2_mcap_writer import Ros2McapWriter
+from surveyor.pipelines.log_source import prescan_log
 from surveyor.sensors.clock_sync import ClockSyncOptions, estimate_clock_offsets
 from surveyor.sensors.ordered_dispatch import OrderedDispatcher
-from surveyor.sensors.sensor_pipeline import SensorOptions, SensorPipeline, prescan_log
+from surveyor.sensors.sensor_pipeline import SensorOptions, SensorPipeline
 from surveyor.sensors.virtual_imu import VirtualImu, VirtualImuOptions, virtual_imu_message
 from surveyor.sim.config import SimConfig
 from surveyor.sim.simulate import simulate

@@ -10,7 +10,8 @@ import pytest
 
 from surveyor.core import se2
 from surveyor.mapping.pose_graph import pose_graph_2d
-from surveyor.mapping.pose_graph.pose_graph_2d import Constraint, PoseGraph, PoseGraphOptions
+from surveyor.mapping.pose_graph.graph_elements import Constraint
+from surveyor.mapping.pose_graph.pose_graph_2d import PoseGraph, PoseGraphOptions
 from surveyor.mapping.probability_grid import ProbabilityGrid
 from surveyor.mapping.submaps import Submap
 

@@ -323,8 +323,8 @@ def test_intel_scans_overlap_at_corrected_poses(data_dir: Path) -> None:
 def test_csail_with_coarse_stamps_maps_every_scan(data_dir: Path, tmp_path: Path) -> None:
     """csail-corrected prints its stamps as 1.13486e+09: before file-order stamping,
     mapping used 2 of its 406 scans (every scan had the same stamp)."""
-    from surveyor.mapping.log_mapper import map_log
     from surveyor.mapping.map_config import MapConfig
+    from surveyor.pipelines.map_job import map_log
 
     path = need(data_dir / "carmen" / "csail-corrected.log.gz")
     res = map_log(path, tmp_path / "csail", MapConfig())

@@ -13,17 +13,17 @@ from hypothesis import strategies as st
 from surveyor.core.messages import Imu, LaserScan, Odometry
 from surveyor.io.log_reader import open_log
 from surveyor.io.ros2_mcap_writer import Ros2McapWriter
+from surveyor.pipelines.log_source import prescan, prescan_log
 from surveyor.sensors.clock_sync import (
     ClockSyncOptions,
     SampleCollector,
     TopicSamples,
-    YawSignal,
     apply,
     estimate_clock_offsets,
-    estimate_lag,
     heading_signal,
 )
-from surveyor.sensors.sensor_pipeline import SensorOptions, prescan, prescan_log
+from surveyor.sensors.sensor_pipeline import SensorOptions
+from surveyor.sensors.yaw_rate_lag import YawSignal, estimate_lag
 from surveyor.sim.config import SimConfig
 from surveyor.sim.simulate import simulate
 from surveyor.sim.worlds import get_world

@@ -23,8 +23,8 @@ from surveyor.odometry.ekf import (
     propagate,
     propagate_jacobian,
 )
-from surveyor.odometry.fuse_log import FusionResult, fuse_messages
 from surveyor.odometry.fusion_config import FilterOptions, FusionConfig
+from surveyor.odometry.fusion_run import FusionResult, fuse_messages
 from surveyor.odometry.fusion_topics import FusionTopics
 from surveyor.odometry.gating import ChiSquaredGate, chi2_threshold, mahalanobis2
 from surveyor.sim.config import SimConfig

@@ -9,12 +9,12 @@ import pytest
 
 from surveyor.core.errors import ConfigError
 from surveyor.core.messages import LaserScan
+from surveyor.pipelines.scan_filters import LiveFilterChain
 from surveyor.sensors import point_filters as pf
 from surveyor.sensors.filter_chain import (
     EllipseSpec,
     FilterChain,
     FilterChainOptions,
-    LiveFilterChain,
     RangeSpec,
     load_filter_chain_options,
 )

@@ -13,7 +13,6 @@ from surveyor.core.config import load_config
 from surveyor.core.messages import Imu, LaserScan, Message, Odometry, WheelState
 from surveyor.core.trajectory import Trajectory
 from surveyor.io.log_reader import open_log
-from surveyor.odometry.fuse_log import fuse_log, fuse_messages
 from surveyor.odometry.fused_odometer import (
     OTHER_IMU_FRAME,
     OTHER_WHEEL_TYPE,
@@ -22,8 +21,10 @@ from surveyor.odometry.fused_odometer import (
 )
 from surveyor.odometry.fusion_config import FusionConfig
 from surveyor.odometry.fusion_inputs import ODOM_BACKWARDS, VIRTUAL_IMU
+from surveyor.odometry.fusion_run import fuse_messages
 from surveyor.odometry.fusion_topics import FusionTopics
 from surveyor.odometry.wheel_params import WheelParams
+from surveyor.pipelines.odometry_job import fuse_log
 from tests.conftest import need
 from tests.test_ekf import SimRun, fuse_sim, heading_errors, position_errors, simulated_run
 

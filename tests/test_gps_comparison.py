@@ -14,7 +14,6 @@ from surveyor.core.errors import SurveyorError
 from surveyor.core.messages import NavSatFix
 from surveyor.core.trajectory import Trajectory
 from surveyor.eval.gps_comparison import compare_estimates, compare_to_gps, read_gps_track
-from surveyor.odometry.fuse_log import fuse_log
 from surveyor.odometry.gps_enu import (
     DROP_COVARIANCE,
     DROP_NONFINITE,
@@ -23,6 +22,7 @@ from surveyor.odometry.gps_enu import (
     GpsTrack,
     fixes_to_enu,
 )
+from surveyor.pipelines.odometry_job import fuse_log
 from tests.conftest import need
 
 ORIGIN = (47.0, 8.0, 400.0)

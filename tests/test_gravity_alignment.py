@@ -21,11 +21,11 @@ from surveyor.mapping.gravity_alignment import (
     tilt_from_up,
     tilt_matrix,
 )
-from surveyor.mapping.log_mapper import map_log
 from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.probability_grid import ProbabilityGrid
 from surveyor.mapping.range_insertion import RangeDataInserter
 from surveyor.mapping.scan_matching.least_squares import LeastSquaresMatcher, LeastSquaresOptions
+from surveyor.pipelines.map_job import map_log
 from surveyor.sensors.scan_points import RangeData, scan_to_range_data
 from surveyor.sim.config import SimConfig
 from surveyor.sim.lidar import cast_rays

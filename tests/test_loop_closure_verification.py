@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from surveyor.mapping.pose_graph.pose_graph_2d import Constraint, PoseGraph, PoseGraphOptions
+from surveyor.mapping.pose_graph.graph_elements import Constraint
+from surveyor.mapping.pose_graph.pose_graph_2d import PoseGraph, PoseGraphOptions
 
 
 def _c(node: int, submap: int = 0) -> Constraint:

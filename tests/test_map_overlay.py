@@ -19,9 +19,9 @@ from surveyor.core.trajectory import Trajectory
 from surveyor.io.map_files import OccupancyMap, write_map
 from surveyor.io.rover_dat import RoverDatReader
 from surveyor.io.tum import read_tum, write_tum
-from surveyor.mapping.log_mapper import map_log
 from surveyor.odometry.wheel_odometry import integrate_wheel_states
 from surveyor.odometry.wheel_params import WheelParams
+from surveyor.pipelines.map_job import map_log
 from surveyor.sensors.scan_points import scan_to_range_data
 from surveyor.viz.map_overlay import (
     COLOURS,

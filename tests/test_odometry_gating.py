@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from surveyor.mapping.pose_graph.pose_graph_2d import Node, PoseGraph, PoseGraphOptions
+from surveyor.mapping.pose_graph.graph_elements import Node
+from surveyor.mapping.pose_graph.pose_graph_2d import PoseGraph, PoseGraphOptions
 
 
 def _graph(odometry_steps: list[float]) -> PoseGraph:

@@ -30,15 +30,14 @@ from surveyor.core.messages import (
     WheelState,
 )
 from surveyor.io.log_reader import LogReader, TopicInfo, open_log
-from surveyor.io.read_report import ReadReport
-from surveyor.io.ros_convert import (
+from surveyor.io.pointcloud2 import (
     CloudLayout,
     PointField,
-    convert_multi_echo_scan,
-    convert_pointcloud2,
     decode_pointcloud2,
     point_time_offsets,
 )
+from surveyor.io.read_report import ReadReport
+from surveyor.io.ros_convert import convert_multi_echo_scan, convert_pointcloud2
 from surveyor.io.rosbag import RosbagReader
 from tests.conftest import need
 

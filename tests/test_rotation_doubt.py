@@ -4,12 +4,14 @@ match near that heading by a margin (LocalSlamOptions.rotation_doubt_angle)."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from surveyor.core import se2
 from surveyor.mapping.local_trajectory_builder import LocalSlamOptions, LocalTrajectoryBuilder
+from surveyor.mapping.pose_hypotheses import ODOMETRY_HEADING
 from surveyor.mapping.scan_matching.real_time_correlative import CorrelativeResult
 from surveyor.odometry.odometry_buffer import OdometryBuffer
 from surveyor.odometry.pose_extrapolator import PoseExtrapolator
@@ -39,11 +41,12 @@ def _second_scan(
     odom = OdometryBuffer()
     for t in (0.0, 0.1, 0.2):
         odom.add(t, np.zeros(3))
-    b = LocalTrajectoryBuilder(options or LocalSlamOptions(), PoseExtrapolator(odom))
+    opts = options or LocalSlamOptions()
+    b = LocalTrajectoryBuilder(opts, PoseExtrapolator(odom))
     segs = room_segments(0.025)
     pts = scan_points(START, segs)
     b.add_range_data(RangeData(0.0, np.zeros(2), pts, np.zeros((0, 2))))
-    b.correlative, b._narrow_correlative = wide, near  # type: ignore[assignment]
+    b.matchers = replace(b.matchers, correlative=wide, narrow_correlative=near)  # type: ignore[arg-type]
     res = b.add_range_data(RangeData(0.1, np.zeros(2), pts, np.zeros((0, 2))))
     return b, math.degrees(se2.between(np.zeros(3), res.local_pose)[2])
 
@@ -51,7 +54,7 @@ def _second_scan(
 def test_a_turn_the_odometry_does_not_see_needs_a_clearly_better_score() -> None:
     wide, near = _Fixed(18.0, 0.40), _Fixed(0.0, 0.38)
     b, heading = _second_scan(wide, near)
-    assert near.calls == 1 and b.rotation_kept == 1
+    assert near.calls == 1 and b.hypotheses_chosen[ODOMETRY_HEADING] == 1
     assert abs(heading) < 2.0  # least squares refines from the odometry heading
     # Without the doubt, the weak turned match goes through.
     off = LocalSlamOptions(rotation_doubt_angle=math.inf)
@@ -62,11 +65,11 @@ def test_a_turn_the_odometry_does_not_see_needs_a_clearly_better_score() -> None
 def test_a_clearly_better_turned_match_is_kept() -> None:
     wide, near = _Fixed(18.0, 0.60), _Fixed(0.0, 0.38)
     b, _ = _second_scan(wide, near)
-    assert near.calls == 1 and b.rotation_kept == 0
+    assert near.calls == 1 and b.hypotheses_chosen[ODOMETRY_HEADING] == 0
 
 
 @pytest.mark.parametrize("turn", [0.0, 4.0])
 def test_small_turns_are_not_doubted(turn: float) -> None:
     wide, near = _Fixed(turn, 0.40), _Fixed(0.0, 0.99)
     b, _ = _second_scan(wide, near)
-    assert near.calls == 0 and b.rotation_kept == 0
+    assert near.calls == 0 and b.hypotheses_chosen[ODOMETRY_HEADING] == 0

@@ -16,7 +16,6 @@ from surveyor.eval.alignment import Alignment
 from surveyor.eval.ate import ate
 from surveyor.io.ros2_mcap_writer import Ros2McapWriter
 from surveyor.mapping.local_trajectory_builder import LocalSlamOptions, LocalTrajectoryBuilder
-from surveyor.mapping.log_mapper import map_log
 from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.probability_grid import ProbabilityGrid
 from surveyor.mapping.range_data_accumulator import RangeDataAccumulator, merge_range_data
@@ -24,6 +23,7 @@ from surveyor.mapping.range_insertion import RangeDataInserter
 from surveyor.mapping.submaps import ActiveSubmaps, SubmapsOptions
 from surveyor.odometry.odometry_buffer import OdometryBuffer
 from surveyor.odometry.pose_extrapolator import PoseExtrapolator
+from surveyor.pipelines.map_job import map_log
 from surveyor.sensors.scan_points import RangeData
 from surveyor.sim.config import SimConfig
 from surveyor.sim.simulate import simulate

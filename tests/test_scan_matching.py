@@ -24,13 +24,13 @@ from surveyor.mapping.scan_matching import (
     LeastSquaresOptions,
     RealTimeCorrelativeMatcher,
 )
-from surveyor.mapping.scan_matching.branch_and_bound import PrecomputationGrids, quantise
 from surveyor.mapping.scan_matching.discrete_scans import (
     angular_step,
     discretise_scans,
     make_search_window,
 )
 from surveyor.mapping.scan_matching.least_squares import interpolate
+from surveyor.mapping.scan_matching.precomputation_grids import PrecomputationGrids, quantise
 from tests.room_scans import build_grid, room_segments, scan_points, survey_poses
 
 RES = 0.05

@@ -8,11 +8,11 @@ import pytest
 from surveyor.core import se2
 from surveyor.mapping.probability_grid import ProbabilityGrid
 from surveyor.mapping.range_insertion import RangeDataInserter, RangeDataInserterOptions
+from surveyor.mapping.scan_matching.batch_matching import match_batch
 from surveyor.mapping.scan_matching.least_squares import (
     LeastSquaresMatcher,
     LeastSquaresOptions,
     interpolate,
-    match_batch,
 )
 from surveyor.mapping.trajectory_refinement import RefinementOptions, refine_trajectory
 from surveyor.sensors.scan_points import RangeData

@@ -9,6 +9,7 @@ from typing import Annotated
 import numpy as np
 import typer
 from rich.table import Table
+from rich.text import Text
 
 from surveyor.cli.common import cli_errors, console
 from surveyor.eval.alignment import Alignment
@@ -27,9 +28,9 @@ def _emit(title: str, summary: dict[str, object], as_json: bool) -> None:
     if as_json:
         typer.echo(json.dumps(summary))
         return
-    table = Table(title=title, show_header=False)
+    table = Table(title=Text(title), show_header=False)
     for k, v in summary.items():
-        table.add_row(k, f"{v:.6g}" if isinstance(v, float) else str(v))
+        table.add_row(Text(k), Text(f"{v:.6g}" if isinstance(v, float) else str(v)))
     console.print(table)
 
 

@@ -9,10 +9,10 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
+from rich.text import Text
 
-from surveyor.cli.common import cli_errors
+from surveyor.cli.common import cli_errors, job_progress, phase_progress
 from surveyor.cli.common import console as err_console
 from surveyor.io.log_info import LogInfo, TopicStats, inspect_log, suggest_fixes
 
@@ -46,18 +46,10 @@ def register(app: typer.Typer) -> None:
 def _inspect_with_progress(file: Path) -> LogInfo:
     if not err_console.is_terminal:
         return inspect_log(file)
-    with Progress(
-        TextColumn("reading"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=err_console,
-        transient=True,
-    ) as bar:
-        task = bar.add_task("read", total=None)
-        return inspect_log(
-            file, progress=lambda done, total: bar.update(task, completed=done, total=total)
-        )
+    with job_progress("info", "messages", quiet=False) as bar:
+        task = bar.add_task("reading", total=None, rtf="")
+        update = phase_progress(bar, task)
+        return inspect_log(file, progress=lambda done, total: update("reading", done, total))
 
 
 def _fmt(x: float | None, spec: str = ".3f") -> str:
@@ -88,7 +80,7 @@ def _issues(t: TopicStats) -> str:
 
 
 def render(info: LogInfo, out: Console, elapsed: float | None = None) -> None:
-    table = Table(title=f"{info.path}  ({info.format}, {info.size_bytes / 1e6:.1f} MB)")
+    table = Table(title=Text(f"{info.path}  ({info.format}, {info.size_bytes / 1e6:.1f} MB)"))
     table.add_column("topic")
     table.add_column("type")
     table.add_column("count", justify="right")
@@ -103,14 +95,14 @@ def render(info: LogInfo, out: Console, elapsed: float | None = None) -> None:
             count += f" ({t.transforms} tf)"
         frames = ", ".join(t.frame_ids[:3]) + (" …" if len(t.frame_ids) > 3 else "")
         table.add_row(
-            t.name,
-            _short_type(t.msgtype),
+            Text(t.name),
+            Text(_short_type(t.msgtype)),
             count,
             _fmt(t.rate_hz, ".2f"),
             _fmt(t.first_stamp),
             _fmt(t.span_s, ".1f"),
-            frames,
-            _issues(t),
+            Text(frames),
+            Text(_issues(t)),
         )
     out.print(table)
     span = f"{info.duration_s:.1f} s of header time" if info.duration_s is not None else "no stamps"
@@ -122,9 +114,9 @@ def render(info: LogInfo, out: Console, elapsed: float | None = None) -> None:
         line += f"; took {elapsed:.2f} s"
         if info.duration_s:
             line += f" ({info.duration_s / elapsed:,.0f}x real time)"
-    out.print(line)
+    out.print(line, markup=False)
     if info.log_start is not None and info.log_end is not None:
-        out.print(f"log (receive) time {info.log_start:.3f} .. {info.log_end:.3f}")
+        out.print(f"log (receive) time {info.log_start:.3f} .. {info.log_end:.3f}", markup=False)
     if info.problems:
         out.print("[bold]problems[/bold]")
         for line in info.problems:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import typer
 
 from surveyor.cli import (
+    config_cmd,
     eval_cmd,
     info_cmd,
     map_cmd,
@@ -30,6 +31,7 @@ odometry_cmd.register(app)
 preprocess_cmd.register(app)
 plot_cmd.register(app)
 app.add_typer(eval_cmd.app, name="eval", help="Score trajectories: relations, ate, rpe.")
+app.add_typer(config_cmd.app, name="config", help="Show the options of a job and the profiles.")
 
 
 if __name__ == "__main__":

@@ -8,10 +8,11 @@ from typing import Annotated
 
 import typer
 
-from surveyor.cli.common import cli_errors, console, job_progress
+from surveyor.cli.common import cli_errors, console, job_progress, log_input
 from surveyor.core.config import load_config
-from surveyor.mapping.log_mapper import map_log
 from surveyor.mapping.map_config import MapConfig
+from surveyor.pipelines.map_job import map_log
+from surveyor.pipelines.profiles import AUTO, ProfileChoice
 
 
 def register(app: typer.Typer) -> None:
@@ -21,11 +22,21 @@ def register(app: typer.Typer) -> None:
         out: Annotated[Path, typer.Option("-o", "--out", help="Output folder.")],
         config: Annotated[Path | None, typer.Option(help="YAML config file.")] = None,
         set_: Annotated[
-            list[str] | None, typer.Option("--set", help="Override: key.path=value.")
+            list[str] | None,
+            typer.Option("--set", help="Override key.path=value (repeat for several)."),
         ] = None,
+        profile: Annotated[
+            str,
+            typer.Option(
+                help="Profile: auto (chosen from the log), none, or a name "
+                "(surveyor config profiles)."
+            ),
+        ] = AUTO,
         scan_topic: Annotated[str | None, typer.Option(help="LaserScan topic.")] = None,
         odom_topic: Annotated[str | None, typer.Option(help="Odometry topic.")] = None,
-        no_odometry: Annotated[bool, typer.Option(help="Laser-only mapping.")] = False,
+        no_odometry: Annotated[
+            bool, typer.Option("--no-odometry", help="Laser-only mapping.")
+        ] = False,
         quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
     ) -> None:
         """Build an occupancy-grid map and an optimized trajectory from LOG."""
@@ -37,31 +48,42 @@ def register(app: typer.Typer) -> None:
                 overrides.append(f"input.odom_topic={odom_topic}")
             if no_odometry:
                 overrides.append("input.use_odometry=false")
-            if log.is_dir() and (log / "sim.mcap").exists():
-                log = log / "sim.mcap"  # `surveyor sim` output folder
+            log = log_input(log)  # a `surveyor sim` output folder: its sim.mcap
             cfg = load_config(MapConfig, config, overrides)
             t0 = time.perf_counter()
             with job_progress("mapping", "scans", quiet) as bar:
-                task = bar.add_task("map", total=None, rtf="")
+                task = bar.add_task("reading the log", total=None, rtf="")
 
                 def progress(done: int, total: int, log_seconds: float) -> None:
                     if done % 25 == 0 or done == total:
                         wall = time.perf_counter() - t0
                         rtf = f"{log_seconds / wall:5.1f}x real time" if wall > 0 else ""
-                        bar.update(task, completed=done, total=total, rtf=rtf)
+                        bar.update(
+                            task, completed=done, total=total, rtf=rtf, description="matching scans"
+                        )
 
-                result = map_log(log, out, cfg, progress)
+                def on_phase(name: str) -> None:
+                    bar.update(task, description=name)
+
+                def on_profile(choice: ProfileChoice) -> None:
+                    console.print(choice.summary(), markup=False, highlight=False, soft_wrap=True)
+
+                result = map_log(log, out, cfg, progress, profile, on_profile, on_phase)
             r = result.report
             for w in result.warnings:
-                console.print(f"[yellow]warning:[/yellow] {w}", soft_wrap=True)
+                console.print(f"warning: {w}", style="yellow", markup=False, soft_wrap=True)
             skipped = sum(r["messages_skipped"].values())  # type: ignore[union-attr]
             console.print(
                 f"{r['scans_used']} scans → {r['nodes']} nodes, {r['submaps']} submaps, "
                 f"{r['loop_closure_constraints']} loop closures; {skipped} messages skipped; "
-                f"{r['wall_seconds']:.1f} s wall, {r['real_time_factor']:.1f}x real time"
+                f"{r['wall_seconds']:.1f} s wall, {r['real_time_factor']:.1f}x real time",
+                markup=False,
+                soft_wrap=True,
             )
             console.print(
                 f"map: {out / 'map.yaml'} (+ map.pgm, map.png); trajectory: "
                 f"{out / 'trajectory.tum'} (+ scan_poses.tum, the scanner's); "
-                f"report: {out / 'report.json'}"
+                f"report: {out / 'report.json'}",
+                markup=False,
+                soft_wrap=True,
             )

@@ -13,7 +13,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from surveyor.cli.common import cli_errors, console
+from surveyor.cli.common import cli_errors, say
 from surveyor.core import se2
 from surveyor.core.errors import InputError
 from surveyor.core.messages import WheelState
@@ -105,7 +105,7 @@ def register(app: typer.Typer) -> None:
                 )
                 paths.append(OverlayPath(name, xy))
             fig = plot_map_overlay(out, occ, paths, title=title)
-            console.print(
+            say(
                 f"{len(paths)} paths over a {occ.width}x{occ.height} map "
                 f"({occ.resolution:g} m/cell) → {fig.path} ({fig.width}x{fig.height} px)"
             )

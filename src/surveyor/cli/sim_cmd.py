@@ -9,8 +9,9 @@ import typer
 import yaml
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
-from surveyor.cli.common import cli_errors, console
+from surveyor.cli.common import cli_errors, console, say, say_prefixed
 from surveyor.core.config import load_config
 from surveyor.io.ros2_mcap_writer import Ros2McapWriter
 from surveyor.io.tum import write_tum
@@ -45,7 +46,7 @@ def sim(
         out.mkdir(parents=True, exist_ok=True)
         started = time.perf_counter()
         with (
-            console.status(f"simulating {w.name}..."),
+            console.status(Text(f"simulating {w.name}...")),
             Ros2McapWriter(out / "sim.mcap") as writer,
         ):
             result = simulate(w, cfg, seed=seed, sink=writer)
@@ -62,21 +63,22 @@ def sim(
 
 
 def _summary(result: SimResult, out: Path, elapsed: float) -> None:
-    table = Table(title=f"{result.world} (seed {result.seed}, {result.config.robot.kind})")
+    table = Table(title=Text(f"{result.world} (seed {result.seed}, {result.config.robot.kind})"))
     table.add_column("topic")
     table.add_column("messages", justify="right")
     table.add_column("rate (Hz)", justify="right")
     for topic, n in sorted(result.counts.items()):
         rate = f"{(n - 1) / result.duration:.1f}" if result.duration > 0 and n > 1 else "-"
-        table.add_row(topic, str(n), rate)
+        table.add_row(Text(topic), str(n), rate)
     out_console.print(table)
-    out_console.print(
+    say(
         f"duration {result.duration:.1f} s, path {result.path_length:.1f} m, "
-        f"simulated in {elapsed:.1f} s ({result.duration / max(elapsed, 1e-9):.0f}x real time)"
+        f"simulated in {elapsed:.1f} s ({result.duration / max(elapsed, 1e-9):.0f}x real time)",
+        out=out_console,
     )
     for w in result.warnings:
-        console.print(f"[yellow]warning:[/yellow] {w}")
-    out_console.print(f"wrote {out / 'sim.mcap'}, ground_truth.tum, sim_config.yaml")
+        say_prefixed("warning: ", w, "yellow")
+    say(f"wrote {out / 'sim.mcap'}, ground_truth.tum, sim_config.yaml", out=out_console)
 
 
 def register(app: typer.Typer) -> None:

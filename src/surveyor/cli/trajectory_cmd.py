@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from surveyor.cli.common import cli_errors, console
+from surveyor.cli.common import cli_errors, say
 from surveyor.io.pose_topic import trajectory_from_topic
 from surveyor.io.tum import write_tum
 
@@ -25,4 +25,4 @@ def register(app: typer.Typer) -> None:
         with cli_errors():
             traj = trajectory_from_topic(log, topic)
             write_tum(out, traj)
-            console.print(f"{len(traj)} poses, {traj.path_length():.1f} m → {out}")
+            say(f"{len(traj)} poses, {traj.path_length():.1f} m → {out}")

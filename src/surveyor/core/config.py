@@ -1,7 +1,17 @@
-"""YAML → pydantic configuration with ``--set a.b=c`` overrides."""
+"""YAML → pydantic configuration with ``--set a.b=c`` overrides, and profiles.
+
+A job's configuration is layered: the model's defaults (documented, one comment per option, in
+the job's YAML under ``surveyor/configs/``), then a profile chosen from the log's measured
+properties (``configs/profiles/NAME.yaml``), then the user's config file, then ``--set``
+overrides. The user's layers are validated on their own, so the model remembers which keys the
+user set (pydantic's ``model_fields_set``) and a profile changes only the keys the user left at
+their defaults.
+"""
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -44,37 +54,95 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
     return data
 
 
+def read_yaml_mapping(path: str | Path) -> dict[str, Any]:
+    try:
+        loaded = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as e:
+        raise ConfigError(f"{path}: cannot read config: {e}") from e
+    if loaded is not None and not isinstance(loaded, dict):
+        raise ConfigError(f"{path}: top level must be a mapping")
+    return loaded or {}
+
+
 def load_config(
     model: type[M], path: str | Path | None = None, overrides: list[str] | None = None
 ) -> M:
-    """Defaults from the model, then the YAML file, then the overrides; validated once."""
-    data: dict[str, Any] = {}
-    if path is not None:
-        try:
-            loaded = yaml.safe_load(Path(path).read_text())
-        except (OSError, yaml.YAMLError) as e:
-            raise ConfigError(f"{path}: cannot read config: {e}") from e
-        if loaded is not None and not isinstance(loaded, dict):
-            raise ConfigError(f"{path}: top level must be a mapping")
-        data = loaded or {}
-    data = _deep_merge(model().model_dump(), data)
+    """The model's defaults, then the YAML file, then the overrides; validated once. Only the
+    keys the file and the overrides give count as set by the user."""
+    data = read_yaml_mapping(path) if path is not None else {}
     apply_overrides(data, overrides or [])
+    return validate(model, data)
+
+
+def validate(model: type[M], data: dict[str, Any]) -> M:
+    """``model`` from ``data``; a ConfigError naming the key, with the closest valid keys when
+    the key does not exist."""
     try:
         return model.model_validate(data)
     except ValidationError as e:
         first = e.errors()[0]
         loc = ".".join(str(p) for p in first["loc"])
+        if first["type"] == "extra_forbidden":
+            near = closest_keys(model, loc)
+            hint = f"; closest: {', '.join(near)}" if near else ""
+            raise ConfigError(f"unknown config key {loc}{hint}") from e
         raise ConfigError(f"config value {loc}: {first['msg']}") from e
 
 
-def _deep_merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
-    out = dict(base)
-    for k, v in top.items():
-        if isinstance(v, dict) and isinstance(out.get(k), dict):
-            out[k] = _deep_merge(out[k], v)
+def config_keys(model: type[BaseModel] | BaseModel) -> list[str]:
+    """Every option of ``model`` as a dotted key, sections first-to-last as declared."""
+    inst = model() if isinstance(model, type) else model
+    return [k for k, _ in _leaves(inst.model_dump(), "")]
+
+
+def closest_keys(model: type[BaseModel], key: str, n: int = 3) -> list[str]:
+    """Valid keys most like ``key``: by the whole path, then by the last part alone."""
+    keys = config_keys(model)
+    near = difflib.get_close_matches(key, keys, n=n, cutoff=0.6)
+    last = key.split(".")[-1]
+    by_leaf = {k.split(".")[-1]: k for k in keys}
+    for m in difflib.get_close_matches(last, list(by_leaf), n=n, cutoff=0.6):
+        if by_leaf[m] not in near:
+            near.append(by_leaf[m])
+    return near[:n]
+
+
+def _leaves(data: dict[str, Any], prefix: str) -> Iterator[tuple[str, Any]]:
+    for k, v in data.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and v:
+            yield from _leaves(v, key + ".")
         else:
-            out[k] = v
-    return out
+            yield key, v
+
+
+def is_user_set(cfg: BaseModel, path: list[str]) -> bool:
+    """Whether every part of ``path`` was given by the user (pydantic's fields_set)."""
+    node: Any = cfg
+    for part in path:
+        if not isinstance(node, BaseModel) or part not in node.model_fields_set:
+            return False
+        node = getattr(node, part)
+    return True
+
+
+def apply_profile(cfg: M, profile: dict[str, Any]) -> tuple[M, list[str]]:
+    """``cfg`` with the profile's values for the keys the user did not set; also the keys
+    changed. A profile key that is not an option is a ConfigError."""
+    data = cfg.model_dump()
+    changed = []
+    for key, value in _leaves(profile, ""):
+        path = key.split(".")
+        if is_user_set(cfg, path):
+            continue
+        node = data
+        for part in path[:-1]:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ConfigError(f"profile key {key}: {part!r} is not a section")
+        node[path[-1]] = value
+        changed.append(key)
+    return validate(type(cfg), data), changed
 
 
 def dump_config(cfg: BaseModel, path: str | Path) -> None:

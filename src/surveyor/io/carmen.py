@@ -50,11 +50,9 @@ import gzip
 import heapq
 import io
 import math
-import re
 import zlib
 from collections import Counter
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Literal
 
@@ -62,116 +60,36 @@ import numpy as np
 
 from surveyor.core import se2, se3
 from surveyor.core.errors import InputError
-from surveyor.core.messages import LaserScan, Message, Odometry, PoseStamped, TransformStamped
+from surveyor.core.messages import LaserScan, Message, TransformStamped
+from surveyor.io.carmen_format import (
+    FRAME_LASER,
+    LASERS,
+    OLD_LASER,
+    RAW_LASER,
+    RECORD_NAME,
+    ROBOT_LASER,
+    BadLine,
+    Parsed,
+    odometry_msg,
+    parse_count,
+    parse_floats,
+    parse_ranges,
+    pose_msg,
+    record_topics,
+    stamp_resolution,
+)
 from surveyor.io.log_reader import TopicInfo
 from surveyor.io.read_report import ReadReport
 
 # SICK LMS range codes from 81.83 m up are errors (dazzle, no return): no real return is that
 # far, so anything at or beyond it is invalid unless a PARAM or the caller says otherwise.
 SICK_ERROR_RANGE = 81.83
-_RECORD_NAME = re.compile(r"^[A-Z][A-Z0-9_]*$")
 
 
-@dataclass(frozen=True, slots=True)
-class _Laser:
-    """Per-laser names: index 1 front, 2 rear, 3, 4 (CARMEN's laser numbering)."""
-
-    scan: str
-    raw: str
-    frame: str
-    odom: str
-    pose: str
-    param: str  # infix of the laser_* PARAMs
-    robot_param: str  # infix of the robot_* PARAMs
-
-
-_LASERS = {
-    1: _Laser("/scan", "/raw_scan", "laser", "/odom_laser", "/laser_pose", "front_laser", "front"),
-    2: _Laser(
-        "/rear_scan",
-        "/raw_rear_scan",
-        "rear_laser",
-        "/odom_rear_laser",
-        "/rear_laser_pose",
-        "rear_laser",
-        "rear",
-    ),  # fmt: skip
-    3: _Laser("/scan3", "/raw_scan3", "laser3", "/odom_laser3", "/laser3_pose", "laser3", "laser3"),
-    4: _Laser("/scan4", "/raw_scan4", "laser4", "/odom_laser4", "/laser4_pose", "laser4", "laser4"),
-}
-_OLD_LASER = {"FLASER": 1, "RLASER": 2, "LASER3": 3, "LASER4": 4}
-_ROBOT_LASER = {f"ROBOTLASER{k}": k for k in _LASERS}
-_RAW_LASER = {f"RAWLASER{k}": k for k in _LASERS}
-_FRAME_LASER = {lz.frame: k for k, lz in _LASERS.items()}
-_Parsed = tuple[float, list[tuple[str, Message]]]  # a line's stamp and its messages
 # A stamp token this coarse (s) cannot order records; they are stamped by record order instead.
 _COARSE_S = 0.01
 # A nominal record spacing: CARMEN logs hold a few laser and odometry records per 0.1-0.2 s.
 _RECORD_STEP_S = 0.05
-
-
-def _resolution(token: str) -> float:
-    """The step of a number printed in exponent form (``1.13486e+09`` → 1e4); 0 for other
-    forms, whose trailing zeros ``%g`` may have trimmed (``12.5`` can be 12.500)."""
-    mantissa, e, exp = token.lower().partition("e")
-    if not e:
-        return 0.0
-    try:
-        return 10.0 ** (int(exp) - len(mantissa.partition(".")[2]))
-    except (ValueError, OverflowError):
-        return 0.0
-
-
-class _BadLine(Exception):
-    """A line that cannot be parsed: ``reason`` is counted, ``detail`` only printed."""
-
-    def __init__(self, reason: str, detail: str = "") -> None:
-        super().__init__(reason)
-        self.reason = reason
-        self.detail = detail
-
-
-def _floats(tok: list[str], what: str) -> list[float]:
-    try:
-        vals = [float(t) for t in tok]
-    except ValueError:
-        raise _BadLine(f"non-numeric value in {what}") from None
-    if not all(math.isfinite(v) for v in vals):
-        raise _BadLine(f"NaN/inf in {what}")
-    return vals
-
-
-def _count(tok: list[str], k: int, what: str) -> int:
-    try:
-        n = int(tok[k])
-    except (ValueError, IndexError):
-        raise _BadLine(f"{what} without a valid count") from None
-    if n < 0:
-        raise _BadLine(f"{what} with a negative count")
-    return n
-
-
-def _ranges(tok: list[str], what: str) -> np.ndarray:
-    try:
-        return np.array(tok, dtype=np.float32)
-    except ValueError:
-        raise _BadLine(f"non-numeric range in {what}") from None
-
-
-def _odometry(stamp: float, pose: list[float], v: float = 0.0, w: float = 0.0) -> Odometry:
-    return Odometry(
-        stamp=stamp,
-        frame_id="odom",
-        child_frame_id="base_link",
-        position=np.array([pose[0], pose[1], 0.0]),
-        orientation=se3.yaw_to_quat(pose[2]),
-        linear_velocity=np.array([v, 0.0, 0.0]),
-        angular_velocity=np.array([0.0, 0.0, w]),
-    )
-
-
-def _pose(stamp: float, frame: str, pose: list[float]) -> PoseStamped:
-    return PoseStamped(stamp, frame, np.array([pose[0], pose[1], 0.0]), se3.yaw_to_quat(pose[2]))
 
 
 def _open_text(path: Path) -> IO[str]:
@@ -225,36 +143,7 @@ class CarmenReader:
 
     def topics(self) -> list[TopicInfo]:
         """Topics from a cheap first pass counting record names (bad lines still counted)."""
-        counts = self._count_records()
-        out: dict[str, TopicInfo] = {}
-
-        def add(name: str, msgtype: str, n: int, kind: str) -> None:
-            if name in out:
-                out[name].count += n
-            else:
-                out[name] = TopicInfo(name, msgtype, n, kind)
-
-        lasers: set[int] = set()
-        for rec, n in sorted(counts.items()):
-            if rec in _OLD_LASER or rec in _ROBOT_LASER:
-                k = _OLD_LASER.get(rec) or _ROBOT_LASER[rec]
-                lz = _LASERS[k]
-                lasers.add(k)
-                add(lz.scan, rec, n, "LaserScan")
-                add(lz.odom, rec, n, "Odometry")
-                add(lz.pose, rec, n, "PoseStamped")
-            elif rec in _RAW_LASER:
-                lasers.add(_RAW_LASER[rec])
-                add(_LASERS[_RAW_LASER[rec]].raw, rec, n, "LaserScan")
-            elif rec == "ODOM":
-                add("/odom", rec, n, "Odometry")
-            elif rec == "TRUEPOS":
-                add("/truepos", rec, n, "PoseStamped")
-            elif rec != "PARAM":
-                add(rec, rec, n, "")
-        if lasers:
-            add("/tf_static", "PARAM", len(lasers), "TransformStamped")
-        return list(out.values())
+        return record_topics(self._count_records())
 
     def messages(self, topics: list[str] | None = None) -> Iterator[tuple[str, Message]]:
         """``(topic, message)`` in stamp order; a new pass (and a fresh ``report``) per call.
@@ -315,7 +204,7 @@ class CarmenReader:
             self.report = ReadReport(str(self.path))  # the counting pass reports nothing
             for _, line in self._lines():
                 head = line.split(None, 1)
-                if head and _RECORD_NAME.match(head[0]):
+                if head and RECORD_NAME.match(head[0]):
                     counts[head[0]] += 1
                     if head[0] == "PARAM":
                         tok = line.split()
@@ -341,14 +230,14 @@ class CarmenReader:
             rec = tok[0]
             try:
                 out = self._parse(rec, tok)
-            except _BadLine as e:
+            except BadLine as e:
                 self.report.skip(e.reason, f"line {n}", e.detail)
                 continue
             if out is None:
                 continue
             stamp, msgs = out
             token = tok[-3] if self.stamp_source == "ipc" else tok[-1]  # as _stamp reads it
-            if stamp > 0.0 and (step := _resolution(token)) > _COARSE_S:
+            if stamp > 0.0 and (step := stamp_resolution(token)) > _COARSE_S:
                 if not noted:
                     noted = True
                     self.report.note(
@@ -369,41 +258,41 @@ class CarmenReader:
             self._clock = max(self._clock, stamp)
             for topic, msg in msgs:
                 if isinstance(msg, TransformStamped):
-                    self._tf_sent.add(_FRAME_LASER[msg.child])
+                    self._tf_sent.add(FRAME_LASER[msg.child])
                 if want is None or topic in want:
                     yield topic, msg
 
     def _stamp(self, tok: list[str], what: str) -> float:
         """ipc or logger stamp from the ``ipc_timestamp host logger_timestamp`` tail."""
-        ipc, logger = _floats([tok[-3], tok[-1]], f"{what} timestamp")
+        ipc, logger = parse_floats([tok[-3], tok[-1]], f"{what} timestamp")
         return ipc if self.stamp_source == "ipc" else logger
 
-    def _parse(self, rec: str, tok: list[str]) -> _Parsed | None:
+    def _parse(self, rec: str, tok: list[str]) -> Parsed | None:
         if rec == "ODOM":
             if len(tok) != 10:
-                raise _BadLine("ODOM with a wrong token count", f"{len(tok)}, expected 10")
-            v = _floats(tok[1:7], "ODOM")
+                raise BadLine("ODOM with a wrong token count", f"{len(tok)}, expected 10")
+            v = parse_floats(tok[1:7], "ODOM")
             stamp = self._stamp(tok, "ODOM")
-            return stamp, [("/odom", _odometry(stamp, v[:3], v[3], v[4]))]
-        if rec in _OLD_LASER:
-            return self._old_laser(rec, _OLD_LASER[rec], tok)
-        if rec in _ROBOT_LASER:
-            return self._new_laser(rec, _ROBOT_LASER[rec], tok, robot=True)
-        if rec in _RAW_LASER:
-            return self._new_laser(rec, _RAW_LASER[rec], tok, robot=False)
+            return stamp, [("/odom", odometry_msg(stamp, v[:3], v[3], v[4]))]
+        if rec in OLD_LASER:
+            return self._old_laser(rec, OLD_LASER[rec], tok)
+        if rec in ROBOT_LASER:
+            return self._new_laser(rec, ROBOT_LASER[rec], tok, robot=True)
+        if rec in RAW_LASER:
+            return self._new_laser(rec, RAW_LASER[rec], tok, robot=False)
         if rec == "TRUEPOS":
             if len(tok) != 10:
-                raise _BadLine("TRUEPOS with a wrong token count", f"{len(tok)}, expected 10")
-            v = _floats(tok[1:7], "TRUEPOS")
+                raise BadLine("TRUEPOS with a wrong token count", f"{len(tok)}, expected 10")
+            v = parse_floats(tok[1:7], "TRUEPOS")
             stamp = self._stamp(tok, "TRUEPOS")
-            return stamp, [("/truepos", _pose(stamp, "map", v[:3]))]
+            return stamp, [("/truepos", pose_msg(stamp, "map", v[:3]))]
         if rec == "PARAM":
             if len(tok) < 3:
-                raise _BadLine("PARAM without name and value")
+                raise BadLine("PARAM without name and value")
             self.params[tok[1]] = tok[2]
             return None
-        if not _RECORD_NAME.match(rec):
-            raise _BadLine("unknown record", repr(rec[:20]))
+        if not RECORD_NAME.match(rec):
+            raise BadLine("unknown record", repr(rec[:20]))
         self.ignored[rec] += 1
         return None
 
@@ -421,7 +310,7 @@ class CarmenReader:
             return float(self.max_range)
         if on_line is not None and on_line > 0:
             return on_line
-        p = self._param(f"robot_{_LASERS[k].robot_param}_laser_max")
+        p = self._param(f"robot_{LASERS[k].robot_param}_laser_max")
         return min(p, SICK_ERROR_RANGE) if p is not None and p > 0 else SICK_ERROR_RANGE
 
     def _old_laser_geometry(self, k: int, n: int) -> tuple[float, float]:
@@ -437,55 +326,55 @@ class CarmenReader:
             return 0.0, 0.0
         fov = self.fov
         if fov is None:
-            pf = self._param(f"laser_{_LASERS[k].param}_fov")
+            pf = self._param(f"laser_{LASERS[k].param}_fov")
             if pf is not None and pf > 0:
                 fov = math.radians(pf) if pf > 2 * math.pi + 1e-6 else pf
         if fov is None:
             fov = math.pi
-            res = self._param(f"laser_{_LASERS[k].param}_resolution")
+            res = self._param(f"laser_{LASERS[k].param}_resolution")
             if res is not None and res > 0:
                 r = math.radians(res)
                 if abs((n - 1) * r - math.pi) > r * 1.0001:
                     fov = (n - 1) * r
         return -fov / 2.0, fov / (n - 1)
 
-    def _old_laser(self, rec: str, k: int, tok: list[str]) -> _Parsed:
-        n = _count(tok, 1, rec)
+    def _old_laser(self, rec: str, k: int, tok: list[str]) -> Parsed:
+        n = parse_count(tok, 1, rec)
         if len(tok) == n + 11:
-            tail = _floats(tok[n + 2 : n + 8], rec)
+            tail = parse_floats(tok[n + 2 : n + 8], rec)
         elif len(tok) == n + 5:
             tail = None
         else:
-            raise _BadLine(
+            raise BadLine(
                 f"{rec} with a wrong token count", f"{len(tok)}, expected {n + 11} for {n} beams"
             )
         stamp = self._stamp(tok, rec)
-        lz = _LASERS[k]
-        ranges = _ranges(tok[2 : 2 + n], rec)
+        lz = LASERS[k]
+        ranges = parse_ranges(tok[2 : 2 + n], rec)
         a0, inc = self._old_laser_geometry(k, n)
         out: list[tuple[str, Message]] = []
         self._maybe_tf(k, stamp, None, out)
         out.append((lz.scan, LaserScan(stamp, lz.frame, a0, inc, ranges, 0.0, self._range_max(k))))
         if tail is not None:
-            out.append((lz.odom, _odometry(stamp, tail[3:6])))
-            out.append((lz.pose, _pose(stamp, "map" if self.corrected else "odom", tail[0:3])))
+            out.append((lz.odom, odometry_msg(stamp, tail[3:6])))
+            out.append((lz.pose, pose_msg(stamp, "map" if self.corrected else "odom", tail[0:3])))
         return stamp, out
 
-    def _new_laser(self, rec: str, k: int, tok: list[str], robot: bool) -> _Parsed:
+    def _new_laser(self, rec: str, k: int, tok: list[str], robot: bool) -> Parsed:
         # RAWLASERn type start fov res max_range accuracy remission_mode n [r] m [rem] ts h ts
         # ROBOTLASERn adds laser_pose(3) robot_pose(3) tv rv fwd_safety side_safety turn_axis.
-        n = _count(tok, 8, rec)
-        m = _count(tok, 9 + n, rec)
+        n = parse_count(tok, 8, rec)
+        m = parse_count(tok, 9 + n, rec)
         extra = 11 if robot else 0
         expected = 13 + n + m + extra
         if len(tok) != expected:
-            raise _BadLine(f"{rec} with a wrong token count", f"{len(tok)}, expected {expected}")
-        head = _floats(tok[2:7], rec)
+            raise BadLine(f"{rec} with a wrong token count", f"{len(tok)}, expected {expected}")
+        head = parse_floats(tok[2:7], rec)
         start, _fov, res, max_range = head[0], head[1], head[2], head[3]
-        ranges = _ranges(tok[9 : 9 + n], rec)
-        rem = _ranges(tok[10 + n : 10 + n + m], rec) if m == n and m > 0 else None
+        ranges = parse_ranges(tok[9 : 9 + n], rec)
+        rem = parse_ranges(tok[10 + n : 10 + n + m], rec) if m == n and m > 0 else None
         stamp = self._stamp(tok, rec)
-        lz = _LASERS[k]
+        lz = LASERS[k]
         scan = LaserScan(
             stamp, lz.frame, start, res, ranges, 0.0, self._range_max(k, max_range), rem
         )
@@ -494,12 +383,12 @@ class CarmenReader:
             self._maybe_tf(k, stamp, None, out)
             out.append((lz.raw, scan))
             return stamp, out
-        p = _floats(tok[10 + n + m : 10 + n + m + 8], rec)
+        p = parse_floats(tok[10 + n + m : 10 + n + m + 8], rec)
         laser_pose, robot_pose = p[0:3], p[3:6]
         self._maybe_tf(k, stamp, se2.between(robot_pose, laser_pose), out)
         out.append((lz.scan, scan))
-        out.append((lz.odom, _odometry(stamp, robot_pose, p[6], p[7])))
-        out.append((lz.pose, _pose(stamp, "map" if self.corrected else "odom", laser_pose)))
+        out.append((lz.odom, odometry_msg(stamp, robot_pose, p[6], p[7])))
+        out.append((lz.pose, pose_msg(stamp, "map" if self.corrected else "odom", laser_pose)))
         return stamp, out
 
     def _maybe_tf(
@@ -507,7 +396,7 @@ class CarmenReader:
     ) -> None:
         if k in self._tf_sent:  # marked sent by _records once the line is accepted
             return
-        name = _LASERS[k].robot_param
+        name = LASERS[k].robot_param
         off = self._param(f"robot_{name}laser_offset")
         side = self._param(f"robot_{name}laser_side_offset") or 0.0
         ang = self._param(f"robot_{name}laser_angular_offset") or 0.0
@@ -524,7 +413,7 @@ class CarmenReader:
                 TransformStamped(
                     stamp,
                     "base_link",
-                    _LASERS[k].frame,
+                    LASERS[k].frame,
                     np.array([pose[0], pose[1], 0.0]),
                     se3.yaw_to_quat(pose[2]),
                     static=True,

@@ -1,10 +1,12 @@
 """Local SLAM: match each scan against the active submap, then insert it (Cartographer's 2D
 local trajectory builder).
 
-Per scan: predict the pose (odometry or past motion), voxel-filter the returns, optionally run
-the real-time correlative matcher around the prediction, refine with the least-squares matcher,
-and — when the motion filter accepts the scan — insert it into both active submaps. Every scan
-gets a local pose; only accepted scans become pose-graph nodes.
+:meth:`LocalTrajectoryBuilder.add_range_data` is one scan's local SLAM, step by step: filter
+the returns, predict the pose, choose the correlative match among a few pose hypotheses
+(:mod:`surveyor.mapping.pose_hypotheses`), refine it by least squares against the probability
+grid, feed the pose to the extrapolator, and insert the scan into both active submaps when the
+motion filter accepts it. Every scan gets a local pose; only inserted scans become pose-graph
+nodes.
 
 :meth:`LocalTrajectoryBuilder.add_scan` is the entry for a stream of scans: it levels each scan
 by the IMU's tilt when there is a gravity estimator (mapping.gravity_alignment) and, with
@@ -16,9 +18,9 @@ match of the merged scan moved by the predicted motion between them.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -27,6 +29,15 @@ from surveyor.core import se2
 from surveyor.core.arrays import F64
 from surveyor.mapping.gravity_alignment import GravityEstimator
 from surveyor.mapping.motion_filter import MotionFilter, MotionFilterOptions
+from surveyor.mapping.pose_hypotheses import (
+    ODOMETRY_HEADING,
+    POSE_ONLY,
+    PREDICTION,
+    RIVALS,
+    SKIP_LAST,
+    Hypothesis,
+    prefer,
+)
 from surveyor.mapping.probability_grid import ProbabilityGrid
 from surveyor.mapping.range_data_accumulator import AccumulatedRangeData, RangeDataAccumulator
 from surveyor.mapping.scan_matching.least_squares import (
@@ -49,39 +60,29 @@ from surveyor.sensors.scan_points import RangeData
 
 
 class WithoutOdometryOptions(BaseModel):
-    """Matching of scans that no odometry covers.
-
-    Measured on 150 s of intel around an in-place turn, odometry removed (laser-only): the
-    defaults for odometry-covered scans give 0.44 m mean relation error; half of the last motion
-    as the prediction, weights 1/1, a ±0.3 m / ±30° correlative window give 0.022 m (0.020 m
-    with odometry). The stamps there are delivery times, so consecutive scans zigzag by up to
-    20° and repeating the last motion overshoots.
-    """
+    """Matching of scans that no odometry covers (laser-only logs, odometry gaps): the
+    prediction from past motion alone is much poorer, so the search is wider and the pull
+    toward the prediction weaker."""
 
     model_config = ConfigDict(extra="forbid")
     enabled: bool = True
+    # Fraction of the last per-scan motion assumed to continue.
     prediction_damping: float = Field(0.5, ge=0.0, le=1.0)
-    linear_search_window: float = Field(0.3, ge=0.0)
-    angular_search_window: float = Field(math.radians(30.0), ge=0.0, le=math.pi)
-    # Cartographer's; 2 gave 0.0222 m on the full intel 60 s gap but 0.037 m (vs 0.0275) on the
-    # 250 s span of tests/test_map_sensors.py and 0.054 (vs 0.022) on 150 s laser-only.
+    linear_search_window: float = Field(0.3, ge=0.0)  # m
+    angular_search_window: float = Field(math.radians(30.0), ge=0.0, le=math.pi)  # rad
     translation_delta_cost_weight: float = Field(1e-1, ge=0.0)
     translation_weight: float = Field(1.0, ge=0.0)
     rotation_weight: float = Field(1.0, ge=0.0)
-    # Also search around the prediction from the pose before the last, and take it when it
-    # scores higher by this margin (None: don't). A late scan (captured ~30° of turn earlier)
-    # otherwise drags the next prediction out of the window: laser-only intel 4.54 → 0.24 m,
-    # aces 1.73 → 1.56 m, the 150 s segment 0.0221 → 0.0216 m; margin 0: 0.31 / 1.77 m.
+    # The skip_last hypothesis (mapping.pose_hypotheses): search also around the prediction
+    # from the pose before the last, taken when it scores higher by this margin (None: don't),
+    # and only when the first search scored below skip_last_below_score.
     skip_last_score_margin: float | None = Field(0.05, ge=0.0)
-    # ... but only when the first search scored below this (a good match needs no rival).
     skip_last_below_score: float = Field(1.0, ge=0.0, le=1.0)
-    # A blind match more than late_scan_backtrack (m) behind the last pose, against a last
-    # step of at least late_scan_min_step (m), is taken as a scan delivered late: the next
-    # prediction continues from before it, and the late pose is the rival searched as well.
-    # "auto": on when the scan stamps are delivery times (mapping.log_mapper finds bursts);
-    # corridors let a blind match slide, so there the prediction decides. Intel with 60 s
-    # of odometry gone: 0.0245 → 0.0238 m; off on aces, where laser-only went 1.56 → 1.87 m.
-    late_scans: Literal["auto"] | bool = "auto"
+    # A blind match more than late_scan_backtrack (m) behind the last pose, against a last step
+    # of at least late_scan_min_step (m), is taken as a scan delivered late: the next prediction
+    # continues from before it, and the late pose is the rival searched as well. Scans come late
+    # only with delivery-time stamps (the delivery_time_stamps profile turns this on).
+    late_scans: bool = False
     late_scan_backtrack: float = Field(0.07, gt=0.0)
     late_scan_min_step: float = Field(0.02, ge=0.0)
 
@@ -99,17 +100,14 @@ class LocalSlamOptions(BaseModel):
     least_squares: LeastSquaresOptions = Field(default_factory=LeastSquaresOptions)
     motion_filter: MotionFilterOptions = Field(default_factory=MotionFilterOptions)
     submaps: SubmapsOptions = Field(default_factory=SubmapsOptions)
-    # Odometry can be wrong outright (fr079's reports forward motion while the robot backs up):
-    # when the odometry prediction and the prediction from past matched poses differ by more
-    # than this (m), the correlative matcher searches around both and takes the pose-only one
-    # if its score is higher by the margin.
+    # The pose_only hypothesis: odometry can be wrong outright, so when the odometry prediction
+    # and the one from past matched poses differ by more than this (m), both are searched and
+    # the pose-only one is taken if its score is higher by the margin.
     odometry_doubt_distance: float = 0.05
     odometry_doubt_score_margin: float = 0.05
-    # The converse, for rotation: when the correlative match turns the scan more than this (rad)
-    # away from the odometry heading, the heading within this much of the prediction is searched
-    # as well, and the wide match is kept only if it scores higher by the margin. Wheel headings
-    # over one scan are rarely off by degrees, but a weak match can be: fr079 with 60-scan
-    # submaps turned 35° in two scans at score 0.38 and bent the map (1.55 m).
+    # The odometry_heading hypothesis: a correlative match turning the scan more than this (rad)
+    # away from the prediction must beat the match within that angle by the margin. Wheel
+    # headings over one scan are rarely off by degrees; a weak match can be.
     rotation_doubt_angle: float = Field(math.radians(5.0), gt=0.0)
     rotation_doubt_score_margin: float = Field(0.05, ge=0.0)
     # After the least-squares match, match again with these weak (translation, rotation) prior
@@ -117,8 +115,6 @@ class LocalSlamOptions(BaseModel):
     # not the scan, was holding the pose (None: no second match).
     prior_check_weights: tuple[float, float] | None = (1.0, 1.0)
     prior_check_margin: float = 0.5
-    # Scans no odometry covers (laser-only logs, odometry gaps): the pose-only prediction is
-    # much poorer, so search wider and pull less toward it.
     without_odometry: WithoutOdometryOptions = Field(
         default_factory=lambda: WithoutOdometryOptions()
     )
@@ -126,14 +122,51 @@ class LocalSlamOptions(BaseModel):
     # for scanners that publish a revolution in parts, or too few points per message. 1: none.
     num_accumulated_range_data: int = Field(1, ge=1)
     # Logs with an IMU: level each scan by the IMU's tilt before matching and insertion
-    # (mapping.gravity_alignment). On by default, as Cartographer with use_imu_data: on the
-    # simulated level worlds the estimate stays near 0.5° (3.6° while the robot first speeds
-    # up), ranges change by < 0.2 %, and ATE does not suffer (office 3.7 mm either way, loop
-    # 8.9 → 8.5 mm); a robot pitched 8.6° maps at 10 mm with it, 34 mm without.
+    # (mapping.gravity_alignment), as Cartographer does with use_imu_data.
     use_imu_gravity_alignment: bool = True
     # Seconds; the complementary filter's tilt correction toward the accelerometer (used when
     # the IMU reports no orientation). Long, so accelerating and braking barely tip it.
     imu_gravity_time_constant: float = Field(10.0, gt=0.0)
+
+
+@dataclass
+class LocalMatchers:
+    """The scan matchers local SLAM uses, built from its options."""
+
+    correlative: RealTimeCorrelativeMatcher  # around the prediction
+    narrow_correlative: RealTimeCorrelativeMatcher  # within rotation_doubt_angle of it
+    blind_correlative: RealTimeCorrelativeMatcher  # scans without odometry: a wider window
+    least_squares: LeastSquaresMatcher
+    blind_least_squares: LeastSquaresMatcher  # weaker pull toward the prediction
+    weak_least_squares: LeastSquaresMatcher  # the prior check's second match
+
+    @classmethod
+    def from_options(cls, o: LocalSlamOptions) -> LocalMatchers:
+        rtc, ls, wo = o.real_time_correlative, o.least_squares, o.without_odometry
+        narrow = min(o.rotation_doubt_angle, rtc.angular_search_window)
+        blind = {
+            "linear_search_window": wo.linear_search_window,
+            "angular_search_window": wo.angular_search_window,
+            "translation_delta_cost_weight": wo.translation_delta_cost_weight,
+        }
+        w = o.prior_check_weights or (1.0, 1.0)
+        return cls(
+            RealTimeCorrelativeMatcher(rtc),
+            RealTimeCorrelativeMatcher(rtc.model_copy(update={"angular_search_window": narrow})),
+            RealTimeCorrelativeMatcher(rtc.model_copy(update=blind)),
+            LeastSquaresMatcher(ls),
+            LeastSquaresMatcher(
+                ls.model_copy(
+                    update={
+                        "translation_weight": wo.translation_weight,
+                        "rotation_weight": wo.rotation_weight,
+                    }
+                )
+            ),
+            LeastSquaresMatcher(
+                ls.model_copy(update={"translation_weight": w[0], "rotation_weight": w[1]})
+            ),
+        )
 
 
 @dataclass(slots=True)
@@ -152,79 +185,24 @@ class LocalTrajectoryBuilder:
         options: LocalSlamOptions,
         extrapolator: PoseExtrapolator,
         gravity: GravityEstimator | None = None,
+        matchers: LocalMatchers | None = None,
     ) -> None:
         self.options = options
         self.extrapolator = extrapolator
         self.gravity = gravity
+        self.matchers = matchers or LocalMatchers.from_options(options)
         self.accumulator = RangeDataAccumulator(options.num_accumulated_range_data)
-        self._last_match: tuple[float, F64] | None = None
-        self._match_motion: tuple[float, F64] | None = None  # (Δt, motion) of the last two
         self.submaps = ActiveSubmaps(options.submaps)
         self.motion_filter = MotionFilter(options.motion_filter)
-        self.correlative = RealTimeCorrelativeMatcher(options.real_time_correlative)
-        self.least_squares = LeastSquaresMatcher(options.least_squares)
-        # Within rotation_doubt_angle of the prediction (the rotation doubt's rival search).
-        self._narrow_correlative = RealTimeCorrelativeMatcher(
-            options.real_time_correlative.model_copy(
-                update={
-                    "angular_search_window": min(
-                        options.rotation_doubt_angle,
-                        options.real_time_correlative.angular_search_window,
-                    )
-                }
-            )
-        )
-        wo = options.without_odometry
-        self._blind_correlative = RealTimeCorrelativeMatcher(
-            options.real_time_correlative.model_copy(
-                update={
-                    "linear_search_window": wo.linear_search_window,
-                    "angular_search_window": wo.angular_search_window,
-                    "translation_delta_cost_weight": wo.translation_delta_cost_weight,
-                }
-            )
-        )
-        self._blind_least_squares = LeastSquaresMatcher(
-            options.least_squares.model_copy(
-                update={
-                    "translation_weight": wo.translation_weight,
-                    "rotation_weight": wo.rotation_weight,
-                }
-            )
-        )
-        self.scans_without_odometry = 0
+        self._last_match: tuple[float, F64] | None = None
+        self._match_motion: tuple[float, F64] | None = None  # (Δt, motion) of the last two
         self.num_scans = 0
-        self.odometry_overruled = 0  # scans whose odometry prediction lost to the pose-only one
-        self.rotation_kept = 0  # scans whose wide-angle match lost to the odometry heading
-        self.prior_overruled = 0
-        self.last_skipped = 0  # blind scans matched around the pose before the last
+        self.scans_without_odometry = 0
+        self.hypotheses_chosen: Counter[str] = Counter({name: 0 for name in RIVALS})
+        self.prior_overruled = 0  # scans whose weak-prior match replaced the first
         self.late_scans = 0  # blind scans taken as delivered out of capture order
-        w = options.prior_check_weights or (1.0, 1.0)
-        self._weak_matcher = LeastSquaresMatcher(
-            options.least_squares.model_copy(
-                update={"translation_weight": w[0], "rotation_weight": w[1]}
-            )
-        )
 
-    def _pose_only_hypothesis(self, stamp: float, predicted: F64) -> F64 | None:
-        if not self.extrapolator.uses_odometry_at(stamp):
-            return None
-        alt = self.extrapolator.predict_from_poses()
-        if np.hypot(*(alt[:2] - predicted[:2])) <= self.options.odometry_doubt_distance:
-            return None
-        return alt
-
-    def _check_prior(self, grid: ProbabilityGrid, pts: F64, pose: F64, prior: F64) -> F64:
-        """The pose again with a weak pull toward the prediction; taken when the scan fits
-        clearly better there, i.e. when the prediction, not the geometry, held the match."""
-        o = self.options
-        weak = self._weak_matcher.match(grid, pts, pose, prior_pose=prior).pose
-        fit_strong = _misfit(grid, pts, pose)
-        fit_weak = _misfit(grid, pts, weak)
-        if fit_weak < (1.0 - o.prior_check_margin) * fit_strong:
-            self.prior_overruled += 1
-            return weak
-        return pose
+    # --- the stream -------------------------------------------------------------------------
 
     def add_scan(self, data: RangeData) -> list[LocalResult]:
         """One scan of the stream; returns the results of the scans it completes (none while
@@ -241,6 +219,162 @@ class LocalTrajectoryBuilder:
         """Match what is accumulated, even fewer scans than asked (the end of a log)."""
         acc = self.accumulator.take(self._relative_motion)
         return [] if acc is None else self._add_accumulated(acc)
+
+    # --- one scan ---------------------------------------------------------------------------
+
+    def add_range_data(
+        self, data: RangeData, parts: Sequence[RangeData] | None = None
+    ) -> LocalResult:
+        """Local SLAM for one scan. ``parts`` (accumulated scans, in ``data``'s frame) are
+        inserted each from its own origin instead of ``data`` as one."""
+        points = self._filter(data.hits)
+        blind = self._is_blind(data.stamp)
+        predicted = self._predict(data.stamp, blind)
+        if len(points) == 0:  # nothing to match or insert; the scan keeps its prediction
+            self._record_pose(data.stamp, predicted)
+            return LocalResult(data.stamp, predicted, points, data, [], math.nan)
+        pose, score = predicted, math.nan
+        submap = self.submaps.matching_submap
+        if submap is not None and submap.num_range_data > 0:
+            pose, score = self._match(data.stamp, submap.grid, points, predicted, blind)
+        self._record_pose(data.stamp, pose, blind)
+        self.num_scans += 1
+        inserted = self._insert(data, pose, parts)
+        return LocalResult(data.stamp, pose, points, data, inserted, score)
+
+    def _filter(self, hits: F64) -> F64:
+        """The returns matching uses: voxel filter, then the adaptive voxel filter."""
+        o = self.options
+        return adaptive_voxel_filter(
+            voxel_filter(hits, o.voxel_filter_size), o.adaptive_voxel_filter
+        )
+
+    def _is_blind(self, stamp: float) -> bool:
+        blind = self.options.without_odometry.enabled and not self.extrapolator.uses_odometry_at(
+            stamp
+        )
+        self.scans_without_odometry += blind
+        return blind
+
+    def _predict(self, stamp: float, blind: bool) -> F64:
+        if blind:
+            return self.extrapolator.predict_from_poses(
+                self.options.without_odometry.prediction_damping
+            )
+        return self.extrapolator.predict(stamp)
+
+    def _match(
+        self, stamp: float, grid: ProbabilityGrid, points: F64, predicted: F64, blind: bool
+    ) -> tuple[F64, float]:
+        """The correlative match among the pose hypotheses, then least squares from it."""
+        o = self.options
+        initial, score = predicted, math.nan
+        if o.use_online_correlative_scan_matching:
+            best = self._choose_hypothesis(stamp, grid, points, predicted, blind)
+            predicted, initial, score = best.prediction, best.match.pose, best.score
+        # As Cartographer: translation pulled toward the prediction, rotation toward the
+        # correlative result (the correlative search is only good to about one cell).
+        prior = np.array([predicted[0], predicted[1], initial[2]])
+        matcher = self.matchers.blind_least_squares if blind else self.matchers.least_squares
+        pose = matcher.match(grid, points, initial, prior_pose=prior).pose
+        # Blind matching already pulls weakly: a second weak match would repeat it.
+        if o.prior_check_weights is not None and not blind:
+            pose = self._check_prior(grid, points, pose, prior)
+        return pose, score
+
+    def _choose_hypothesis(
+        self, stamp: float, grid: ProbabilityGrid, points: F64, predicted: F64, blind: bool
+    ) -> Hypothesis:
+        """The search around the prediction, challenged by each doubt's rival in turn; a rival
+        wins only by a margin (mapping.pose_hypotheses)."""
+        o, m, wo = self.options, self.matchers, self.options.without_odometry
+        search = m.blind_correlative if blind else m.correlative
+        best = Hypothesis(PREDICTION, predicted, search.match(grid, points, predicted))
+        alt = self._pose_only_prediction(stamp, predicted)
+        if alt is not None:
+            rival = Hypothesis(POSE_ONLY, alt, m.correlative.match(grid, points, alt))
+            best = self._decide(POSE_ONLY, best, rival, o.odometry_doubt_score_margin)
+        turn = abs(math.remainder(best.match.pose[2] - best.prediction[2], 2 * math.pi))
+        if not blind and turn > o.rotation_doubt_angle:
+            near = m.narrow_correlative.match(grid, points, best.prediction)
+            heading = Hypothesis(ODOMETRY_HEADING, best.prediction, near)
+            best = self._decide(ODOMETRY_HEADING, heading, best, o.rotation_doubt_score_margin)
+        if (
+            blind
+            and wo.skip_last_score_margin is not None
+            and best.score < wo.skip_last_below_score
+        ):
+            skip = self.extrapolator.predict_skipping_last(wo.prediction_damping)
+            if skip is not None:
+                rival = Hypothesis(SKIP_LAST, skip, search.match(grid, points, skip))
+                best = self._decide(SKIP_LAST, best, rival, wo.skip_last_score_margin)
+        return best
+
+    def _decide(
+        self, doubt: str, incumbent: Hypothesis, rival: Hypothesis, margin: float
+    ) -> Hypothesis:
+        winner = prefer(incumbent, rival, margin)
+        if winner.name == doubt:
+            self.hypotheses_chosen[doubt] += 1
+        return winner
+
+    def _pose_only_prediction(self, stamp: float, predicted: F64) -> F64 | None:
+        if not self.extrapolator.uses_odometry_at(stamp):
+            return None
+        alt = self.extrapolator.predict_from_poses()
+        if np.hypot(*(alt[:2] - predicted[:2])) <= self.options.odometry_doubt_distance:
+            return None
+        return alt
+
+    def _check_prior(self, grid: ProbabilityGrid, pts: F64, pose: F64, prior: F64) -> F64:
+        """The pose again with a weak pull toward the prediction; taken when the scan fits
+        clearly better there, i.e. when the prediction, not the geometry, held the match."""
+        weak = self.matchers.weak_least_squares.match(grid, pts, pose, prior_pose=prior).pose
+        if _misfit(grid, pts, weak) < (1.0 - self.options.prior_check_margin) * _misfit(
+            grid, pts, pose
+        ):
+            self.prior_overruled += 1
+            return weak
+        return pose
+
+    def _record_pose(self, stamp: float, pose: F64, blind: bool = False) -> None:
+        wo = self.options.without_odometry
+        if (
+            blind
+            and wo.late_scans
+            and self.extrapolator.is_backtrack(pose, wo.late_scan_min_step, wo.late_scan_backtrack)
+        ):
+            self.late_scans += 1
+            self.extrapolator.add_late_pose(stamp, pose)
+            return  # nor does it set the motion rate used to deskew accumulated parts
+        self.extrapolator.add_pose(stamp, pose)
+        if self._last_match is not None:
+            t0, p0 = self._last_match
+            self._match_motion = (stamp - t0, se2.between(p0, pose))
+        self._last_match = (stamp, pose)
+
+    def _insert(
+        self, data: RangeData, pose: F64, parts: Sequence[RangeData] | None
+    ) -> list[Submap]:
+        """Into both active submaps, unless the motion filter finds the scan too close to the
+        last inserted one."""
+        if self.motion_filter.is_similar(data.stamp, pose):
+            return []
+        pieces = [data] if parts is None else list(parts)
+        located = [
+            (
+                se2.transform_points(pose, p.hits),
+                se2.transform_points(pose, p.origin[None, :])[0],
+                se2.transform_points(pose, p.misses),
+            )
+            for p in pieces
+        ]
+        if parts is None:
+            hits, origin, misses = located[0]
+            return self.submaps.insert(hits, origin, misses)
+        return self.submaps.insert_parts(located)
+
+    # --- accumulated scans ------------------------------------------------------------------
 
     def _add_accumulated(self, acc: AccumulatedRangeData) -> list[LocalResult]:
         parts = acc.parts if len(acc.parts) > 1 else None
@@ -264,103 +398,6 @@ class LocalTrajectoryBuilder:
             return np.zeros(3)
         dt, motion = self._match_motion
         return motion * ((t_part - t_last) / dt)
-
-    def _record_pose(self, stamp: float, pose: F64, blind: bool = False) -> None:
-        wo = self.options.without_odometry
-        if (
-            blind
-            and wo.late_scans is True
-            and self.extrapolator.is_backtrack(pose, wo.late_scan_min_step, wo.late_scan_backtrack)
-        ):
-            self.late_scans += 1
-            self.extrapolator.add_late_pose(stamp, pose)
-            return  # nor does it set the motion rate used to deskew accumulated parts
-        self.extrapolator.add_pose(stamp, pose)
-        if self._last_match is not None:
-            t0, p0 = self._last_match
-            self._match_motion = (stamp - t0, se2.between(p0, pose))
-        self._last_match = (stamp, pose)
-
-    def add_range_data(
-        self, data: RangeData, parts: Sequence[RangeData] | None = None
-    ) -> LocalResult:
-        """Match and insert one range data; ``parts`` (accumulated scans, in ``data``'s frame)
-        are inserted each from its own origin instead of ``data`` as one."""
-        o = self.options
-        pts = voxel_filter(data.hits, o.voxel_filter_size)
-        pts = adaptive_voxel_filter(pts, o.adaptive_voxel_filter)
-        wo = o.without_odometry
-        blind = wo.enabled and not self.extrapolator.uses_odometry_at(data.stamp)
-        if blind:
-            self.scans_without_odometry += 1
-            predicted = self.extrapolator.predict_from_poses(wo.prediction_damping)
-        else:
-            predicted = self.extrapolator.predict(data.stamp)
-        correlative = self._blind_correlative if blind else self.correlative
-        least_squares = self._blind_least_squares if blind else self.least_squares
-        pose = predicted
-        score = float("nan")
-        submap = self.submaps.matching_submap
-        if len(pts) == 0:
-            # Nothing to match or insert; the scan still gets a (predicted) pose.
-            self._record_pose(data.stamp, pose)
-            return LocalResult(data.stamp, pose, pts, data, [], score)
-        if submap is not None and submap.num_range_data > 0:
-            initial = predicted
-            if o.use_online_correlative_scan_matching:
-                res = correlative.match(submap.grid, pts, predicted)
-                alt = self._pose_only_hypothesis(data.stamp, predicted)
-                if alt is not None:
-                    res_alt = self.correlative.match(submap.grid, pts, alt)
-                    if res_alt.score > res.score + o.odometry_doubt_score_margin:
-                        predicted, res = alt, res_alt
-                        self.odometry_overruled += 1
-                turn = abs(math.remainder(res.pose[2] - predicted[2], 2 * math.pi))
-                if not blind and turn > o.rotation_doubt_angle:
-                    res_near = self._narrow_correlative.match(submap.grid, pts, predicted)
-                    if res.score <= res_near.score + o.rotation_doubt_score_margin:
-                        res = res_near
-                        self.rotation_kept += 1
-                if (
-                    blind
-                    and wo.skip_last_score_margin is not None
-                    and res.score < wo.skip_last_below_score
-                ):
-                    skip = self.extrapolator.predict_skipping_last(wo.prediction_damping)
-                    if skip is not None:
-                        res_skip = correlative.match(submap.grid, pts, skip)
-                        if res_skip.score > res.score + wo.skip_last_score_margin:
-                            predicted, res = skip, res_skip
-                            self.last_skipped += 1
-                initial, score = res.pose, res.score
-            # As Cartographer: translation pulled toward the prediction, rotation toward the
-            # correlative result (the correlative search is only good to about one cell).
-            prior = np.array([predicted[0], predicted[1], initial[2]])
-            pose = least_squares.match(submap.grid, pts, initial, prior_pose=prior).pose
-            # Blind matching already pulls weakly: a second weak match would repeat it.
-            if o.prior_check_weights is not None and not blind:
-                pose = self._check_prior(submap.grid, pts, pose, prior)
-        self._record_pose(data.stamp, pose, blind)
-        self.num_scans += 1
-        inserted: list[Submap] = []
-        if not self.motion_filter.is_similar(data.stamp, pose):
-            if parts is None:
-                hits = se2.transform_points(pose, data.hits)
-                misses = se2.transform_points(pose, data.misses)
-                origin = se2.transform_points(pose, data.origin[None, :])[0]
-                inserted = self.submaps.insert(hits, origin, misses)
-            else:
-                inserted = self.submaps.insert_parts(
-                    [
-                        (
-                            se2.transform_points(pose, p.hits),
-                            se2.transform_points(pose, p.origin[None, :])[0],
-                            se2.transform_points(pose, p.misses),
-                        )
-                        for p in parts
-                    ]
-                )
-        return LocalResult(data.stamp, pose, pts, data, inserted, score)
 
 
 def _misfit(grid: ProbabilityGrid, pts: F64, pose: F64) -> float:

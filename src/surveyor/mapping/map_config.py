@@ -26,19 +26,13 @@ class MapInputOptions(BaseModel):
     echo: EchoMode = EchoMode.FIRST
     # Scans wait this long (log time) for odometry covering their stamp before going on without.
     odometry_wait_seconds: float = 1.0
-    # Odometry constraints between consecutive nodes in the pose graph. "auto" leaves them out
-    # when more than burst_threshold of the scan stamps come in bursts (delivery-time stamps):
-    # odometry interpolated at such stamps is still a usable prediction for the scan matcher,
-    # but as a 1e5-weight constraint it bends the map (intel: 5.4 m → 0.031 m error).
-    odometry_constraints: Literal["auto"] | bool = "auto"  # YAML reads on/off as booleans
-    burst_threshold: float = 0.1
-    # With bursty stamps the odometry prediction itself is off, so the scan matcher's pull toward
-    # it is weakened to these (translation, rotation) weights. Measured (benchmarks/RESULTS.md):
-    # intel 0.031 m with Cartographer's 10/40, 0.0226 m with 3/10; the simulated loop world, whose
-    # open yard needs the pull, goes from 0.011 m to 1.3 m with 3/10, hence only when bursty.
-    bursty_least_squares_weights: tuple[float, float] = (3.0, 10.0)
+    # Odometry constraints between consecutive nodes in the pose graph.
+    odometry_constraints: bool = True
+    # Above this fraction of scan stamps arriving in bursts, the log is taken to carry
+    # delivery-time stamps and the delivery_time_stamps profile is chosen.
+    burst_threshold: float = Field(0.1, ge=0.0, le=1.0)
     # Seconds added to the odometry stamps; "auto" estimates them from the matched scans as the
-    # log goes on (mapping.odometry_lag) — fr079's odometry lags its scans by about 0.13 s.
+    # log goes on (mapping.odometry_lag).
     odometry_time_offset: Literal["auto"] | float = "auto"
     odometry_lag: OdometryLagOptions = Field(default_factory=OdometryLagOptions)
     # Wheel geometry for logs with encoder ticks or speed+steering but no odometry topic;

@@ -32,7 +32,8 @@ from surveyor.core.arrays import F64
 from surveyor.mapping.map_render import render_grid
 from surveyor.mapping.pose_graph.spa_solver import SolverOptions, SpaProblem, solve
 from surveyor.mapping.range_insertion import RangeDataInserterOptions
-from surveyor.mapping.scan_matching.least_squares import LeastSquaresOptions, match_batch
+from surveyor.mapping.scan_matching.batch_matching import match_batch
+from surveyor.mapping.scan_matching.least_squares import LeastSquaresOptions
 from surveyor.sensors.scan_points import RangeData
 
 

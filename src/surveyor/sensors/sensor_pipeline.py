@@ -1,9 +1,11 @@
 """Everything between a log reader and SLAM: field repair, clock sync, ordering, virtual IMU.
 
-Two passes over a log:
+Two passes over a log (the passes themselves are run by :mod:`surveyor.pipelines.log_source`;
+this module never reads a log):
 
-1. :func:`prescan` (or :func:`prescan_log` for the details) reads the log once and estimates
-   each topic's clock offset (:mod:`surveyor.sensors.clock_sync`).
+1. A first pass collects every topic's stamps (:class:`~surveyor.sensors.clock_sync.
+   SampleCollector`); :func:`plan_stream` estimates each topic's clock offset from them
+   (:mod:`surveyor.sensors.clock_sync`) and how late a single pass would deliver each topic.
 2. :meth:`SensorPipeline.run` streams ``(topic, message, receive_time)`` through, per message,
    :mod:`~surveyor.sensors.field_repair`, the clock offset, the
    :mod:`~surveyor.sensors.ordered_dispatch` queue and :mod:`~surveyor.sensors.virtual_imu`,
@@ -11,14 +13,13 @@ Two passes over a log:
 
 A log in receive-time order whose corrected stamps are far out of that order (a sensor clock
 off by minutes, and the recorder copying header stamps into log times) would lose those
-messages in the bounded reorder window. :func:`prescan_log` measures that (``late``);
-:class:`MergedLog` then reads each topic with its own reader and merges the topics by
-corrected stamp, so the dispatcher only sees the disorder within a topic.
+messages in the bounded reorder window. :func:`plan_stream` measures that (``late``); the log
+source then reads each topic with its own reader and merges the topics by corrected stamp, so
+the dispatcher only sees the disorder within a topic.
 """
 
 from __future__ import annotations
 
-import heapq
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -28,12 +29,9 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from surveyor.core.messages import Imu, Message
-from surveyor.io.log_reader import LogReader, TopicInfo, timed_messages
-from surveyor.io.read_report import ReadReport
 from surveyor.sensors.clock_sync import (
     ClockOffset,
     ClockSyncOptions,
-    SampleCollector,
     TopicSamples,
     apply,
     default_reference,
@@ -209,99 +207,18 @@ def late_messages(
     return {t: int(counts[i]) for i, t in enumerate(topics)}
 
 
-def prescan_log(
-    reader: LogReader,
+def plan_stream(
+    samples: dict[str, TopicSamples],
+    kinds: dict[str, str],
     options: SensorOptions | None = None,
-    progress: Progress | None = None,
+    records: int = 0,
 ) -> PrescanResult:
-    """One pass over ``reader``: clock offsets, topic kinds and how late messages would be."""
+    """Clock offsets and late-message counts from a first pass's samples (``topic -> kind``)."""
     opt = options or SensorOptions()
-    col = SampleCollector()
-    kinds: dict[str, str] = {t.name: t.kind for t in _topic_infos(reader) if t.kind}
-    total = sum(max(t.count, 0) for t in _topic_infos(reader) if t.kind) or -1
-    for n, (topic, msg, receive) in enumerate(timed_messages(reader, opt.topics), 1):
-        col.add(topic, msg, receive)
-        kinds.setdefault(topic, type(msg).__name__)
-        if progress is not None and n % 5000 == 0:
-            progress(reader.report.total_read, total)
-    if progress is not None:
-        progress(reader.report.total_read, total)
-    samples = col.samples()
     clock = opt.clock
     if clock.reference_topic is None:
         clock = clock.model_copy(update={"reference_topic": default_reference(kinds)})
     offsets = estimate_clock_offsets(samples, clock)
     seconds = {t: o.seconds for t, o in offsets.items()}
     late = late_messages(samples, seconds, opt.dispatch.reorder_window_s)
-    return PrescanResult(samples, offsets, kinds, late, reader.report.total_read)
-
-
-def prescan(reader: LogReader, options: SensorOptions | None = None) -> dict[str, ClockOffset]:
-    """The clock offsets of every topic of ``reader`` (one pass)."""
-    return prescan_log(reader, options).offsets
-
-
-def _topic_infos(reader: LogReader) -> list[TopicInfo]:
-    try:
-        return reader.topics()
-    except Exception:  # a reader that cannot list topics up front still streams
-        return []
-
-
-# --- reading topic by topic --------------------------------------------------------------------
-
-
-class MergedLog:
-    """One reader per topic, merged by corrected stamp: ``timed_messages()`` like a reader.
-
-    For logs whose receive order is far from the corrected stamp order. Each topic's stream
-    stays in its own log order (the dispatcher fixes disorder within a topic).
-    """
-
-    def __init__(
-        self,
-        open_reader: Callable[[], LogReader],
-        topics: Iterable[str],
-        offsets: Mapping[str, ClockOffset | float],
-    ) -> None:
-        self._open = open_reader
-        self.topics = sorted(topics)
-        self._offsets = _seconds(offsets)
-        self._readers: list[LogReader] = []
-
-    @property
-    def reports(self) -> list[ReadReport]:
-        return [r.report for r in self._readers]
-
-    def total_read(self) -> int:
-        return sum(r.report.total_read for r in self._readers)
-
-    def timed_messages(self) -> Iterator[Timed]:
-        streams = []
-        try:
-            for i, topic in enumerate(self.topics):
-                reader = self._open()
-                self._readers.append(reader)
-                streams.append(_keyed(reader, topic, self._offsets.get(topic, 0.0), i))
-            for _key, _i, _k, topic, msg, receive in heapq.merge(*streams):
-                yield topic, msg, receive
-        finally:
-            self.close()
-
-    def close(self) -> None:
-        for r in self._readers:
-            r.close()
-
-    def __enter__(self) -> MergedLog:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-
-def _keyed(
-    reader: LogReader, topic: str, offset: float, rank: int
-) -> Iterator[tuple[float, int, int, str, Message, float]]:
-    """One topic's messages keyed by corrected stamp (rank and count break ties)."""
-    for k, (t, m, r) in enumerate(timed_messages(reader, [topic])):
-        yield m.stamp + offset, rank, k, t, m, r
+    return PrescanResult(samples, offsets, kinds, late, records)

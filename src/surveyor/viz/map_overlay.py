@@ -15,12 +15,17 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from surveyor.core.arrays import F64
 from surveyor.io.map_files import OccupancyMap
+
+if TYPE_CHECKING:  # matplotlib is imported only when a figure is drawn
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 UNKNOWN_SHADE = 205 / 255  # map_saver's unknown grey
 # matplotlib's default cycle minus grey, which would vanish on the unknown cells
@@ -101,71 +106,20 @@ def plot_map_overlay(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 
     out = Path(out)
-    ox, oy, _ = occ.origin
-    x0, y0 = ox, oy
-    x1, y1 = ox + occ.width * occ.resolution, oy + occ.height * occ.resolution
     grid_paths = [to_grid_frame(np.asarray(p.xy, dtype=np.float64), occ.origin) for p in paths]
-    # The view covers the map and every path (odometry often drifts off the map).
-    lo = np.array([x0, y0])
-    hi = np.array([x1, y1])
-    for g in grid_paths:
-        ok = g[np.all(np.isfinite(g), axis=1)]
-        if len(ok):
-            lo, hi = np.minimum(lo, ok.min(axis=0)), np.maximum(hi, ok.max(axis=0))
-    pad = 0.03 * float(max(hi - lo))
-    lo, hi = lo - pad, hi + pad
+    lo, hi = _view_box(occ, grid_paths)
     w, h = float(hi[0] - lo[0]), float(hi[1] - lo[1])
     scale = max_inches / max(w, h)
     size = (max(w * scale, 3.0) + 0.95, max(h * scale, 3.0) + (1.05 if title else 0.75))
     fig = plt.figure(figsize=size, dpi=dpi)
     try:
-        # Margins in inches, so tick labels fit whatever the map's aspect.
-        left, right, bottom, top = 0.75, 0.2, 0.55, (0.5 if title else 0.2)
-        fw, fh = size
-        ax = fig.add_axes(
-            (left / fw, bottom / fh, 1 - (left + right) / fw, 1 - (bottom + top) / fh)
-        )
-        ax.set_facecolor((UNKNOWN_SHADE,) * 3)
-        ax.imshow(
-            map_shades(occ),
-            cmap="gray",
-            vmin=0.0,
-            vmax=1.0,
-            origin="lower",  # grid row 0 is the bottom (min y)
-            extent=(x0, x1, y0, y1),
-            interpolation="nearest",
-            zorder=0,
-        )
-        for i, (p, g) in enumerate(zip(paths, grid_paths, strict=True)):
-            colour = p.colour or COLOURS[i % len(COLOURS)]
-            ax.plot(g[:, 0], g[:, 1], "-", color=colour, lw=line_width, label=p.label, zorder=2)
-            if len(g):
-                ax.plot(*g[0], "o", color=colour, ms=6, mec="k", mew=0.6, zorder=3)
-                ax.plot(*g[-1], "s", color=colour, ms=6, mec="k", mew=0.6, zorder=3)
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-        ax.set_aspect("equal")
-        ax.tick_params(labelsize=7)
-        ax.set_xlabel("x (m)", fontsize=8)
-        ax.set_ylabel("y (m)", fontsize=8)
-        bar = nice_length(w)
-        ax.add_artist(
-            AnchoredSizeBar(
-                ax.transData,
-                bar,
-                _fmt_length(bar),
-                "lower right",
-                pad=0.5,
-                sep=4,
-                color="k",
-                frameon=True,
-                size_vertical=max(h, w) / 250,
-                fontproperties={"size": 8},
-            )  # fmt: skip
-        )
+        ax = _map_axes(fig, size, bool(title))
+        _draw_map(ax, occ)
+        _draw_paths(ax, paths, grid_paths, line_width)
+        _frame_view(ax, lo, hi)
+        _add_scale_bar(ax, w, h)
         if paths:
             ax.legend(fontsize=8, loc="upper left", title="○ start  □ end", title_fontsize=7)
         if title:
@@ -178,3 +132,88 @@ def plot_map_overlay(
     finally:
         plt.close(fig)
     return OverlayFigure(out, int(width), int(height), affine)
+
+
+def _map_extent(occ: OccupancyMap) -> tuple[float, float, float, float]:
+    """``(x0, x1, y0, y1)`` the map's cells cover, in its grid axes (metres)."""
+    ox, oy, _ = occ.origin
+    return ox, ox + occ.width * occ.resolution, oy, oy + occ.height * occ.resolution
+
+
+def _view_box(occ: OccupancyMap, grid_paths: Sequence[F64]) -> tuple[F64, F64]:
+    """Lower-left and upper-right corners of the view: the map and every path (odometry often
+    drifts off the map), padded by 3 %."""
+    x0, x1, y0, y1 = _map_extent(occ)
+    lo = np.array([x0, y0])
+    hi = np.array([x1, y1])
+    for g in grid_paths:
+        ok = g[np.all(np.isfinite(g), axis=1)]
+        if len(ok):
+            lo, hi = np.minimum(lo, ok.min(axis=0)), np.maximum(hi, ok.max(axis=0))
+    pad = 0.03 * float(max(hi - lo))
+    return lo - pad, hi + pad
+
+
+def _map_axes(fig: Figure, size: tuple[float, float], titled: bool) -> Axes:
+    """The axes, placed with margins in inches so tick labels fit whatever the map's aspect."""
+    left, right, bottom, top = 0.75, 0.2, 0.55, (0.5 if titled else 0.2)
+    fw, fh = size
+    ax = fig.add_axes((left / fw, bottom / fh, 1 - (left + right) / fw, 1 - (bottom + top) / fh))
+    ax.set_facecolor((UNKNOWN_SHADE,) * 3)
+    return ax
+
+
+def _draw_map(ax: Axes, occ: OccupancyMap) -> None:
+    ax.imshow(
+        map_shades(occ),
+        cmap="gray",
+        vmin=0.0,
+        vmax=1.0,
+        origin="lower",  # grid row 0 is the bottom (min y)
+        extent=_map_extent(occ),
+        interpolation="nearest",
+        zorder=0,
+    )
+
+
+def _draw_paths(
+    ax: Axes, paths: Sequence[OverlayPath], grid_paths: Sequence[F64], line_width: float
+) -> None:
+    """Each path as a line with its start (circle) and end (square) marked."""
+    for i, (p, g) in enumerate(zip(paths, grid_paths, strict=True)):
+        colour = p.colour or COLOURS[i % len(COLOURS)]
+        ax.plot(g[:, 0], g[:, 1], "-", color=colour, lw=line_width, label=p.label, zorder=2)
+        if len(g):
+            ax.plot(*g[0], "o", color=colour, ms=6, mec="k", mew=0.6, zorder=3)
+            ax.plot(*g[-1], "s", color=colour, ms=6, mec="k", mew=0.6, zorder=3)
+
+
+def _frame_view(ax: Axes, lo: F64, hi: F64) -> None:
+    """Limits to the view box, equal scales on both axes, axis labels in metres."""
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.tick_params(labelsize=7)
+    ax.set_xlabel("x (m)", fontsize=8)
+    ax.set_ylabel("y (m)", fontsize=8)
+
+
+def _add_scale_bar(ax: Axes, w: float, h: float) -> None:
+    """A 1/2/5 × 10^k scale bar, lower right, about a fifth of the view's width ``w``."""
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    bar = nice_length(w)
+    ax.add_artist(
+        AnchoredSizeBar(
+            ax.transData,
+            bar,
+            _fmt_length(bar),
+            "lower right",
+            pad=0.5,
+            sep=4,
+            color="k",
+            frameon=True,
+            size_vertical=max(h, w) / 250,
+            fontproperties={"size": 8},
+        )  # fmt: skip
+    )

@@ -16,7 +16,7 @@ import sys
 import threading
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,6 +28,8 @@ from surveyor.mapping.pose_graph.constraint_builder import (
     ConstraintBuilder,
     ConstraintBuilderOptions,
 )
+from surveyor.mapping.pose_graph.graph_elements import Constraint, Node, SubmapEntry
+from surveyor.mapping.pose_graph.problem_builder import build_problem
 from surveyor.mapping.pose_graph.search_distance import (
     GraphDistances,
     SearchWindowOptions,
@@ -67,9 +69,8 @@ class PoseGraphOptions(BaseModel):
     local_slam_pose_translation_weight: float = 1e5
     local_slam_pose_rotation_weight: float = 1e5
     odometry_translation_weight: float = 1e5
-    # Wheel-odometry heading is the weaker half (slip, fr079's reversing): 1e3 instead of
-    # Cartographer's 1e5 took fr079 0.0638 m / 0.625° → 0.0634 / 0.470, aces 0.0351 / 0.369 →
-    # 0.0350 / 0.355 (intel has no odometry constraints: delivery-time stamps).
+    # Wheel-odometry heading is the weaker half (slip, fr079's reversing): weighted 1e3, well
+    # below Cartographer's 1e5, so local SLAM's heading wins where the two disagree.
     odometry_rotation_weight: float = 1e3
     # An odometry constraint whose motion disagrees with local SLAM's by more than this is left
     # out: at 1e5 weight one wrong odometry step (slip, a sign error when reversing) bends the
@@ -82,36 +83,18 @@ class PoseGraphOptions(BaseModel):
             max_length=0.9, min_num_points=100, max_range=50.0
         )
     )
-    # Periodic solves start from the previous optimum and are followed by more of them; a few LM
-    # steps suffice (4 vs 50: same accuracy on intel/aces/fr079, optimization 42 s → 20 s on intel).
+    # Periodic solves start from the previous optimum and are followed by more of them, so a few
+    # LM steps suffice (``final_solver`` gets many more).
     solver: SolverOptions = Field(default_factory=lambda: SolverOptions(max_iterations=4))
     final_solver: SolverOptions = Field(default_factory=lambda: SolverOptions(max_iterations=200))
     # Periodic solves run in a worker thread while mapping goes on (the solver's numba kernels
     # and SuperLU release the GIL). The result is applied once this many more nodes have been
     # added, waiting for the solve if needed: at a fixed node count, never whenever the thread
     # happens to finish, so runs stay reproducible. 0 = apply at once (same as foreground).
-    # Off by default: it only pays with a core to spare. On the shared 2-core machine, with
-    # another job running, intel took 56–70 s with it vs 55–62 s without (the worker waits for
-    # CPU, then mapping waits for the worker: 5–7 s of the 7–8 s of solving); alone on the
-    # machine 51.7 s with it vs 48.0 s without.
+    # Off by default: it can only pay with a core to spare, and has not on the shared 2-core
+    # benchmark machine (the worker waits for CPU, then mapping waits for the worker).
     background_optimization: bool = False
     background_apply_after_nodes: int = Field(30, ge=0)
-
-
-@dataclass(slots=True)
-class Node:
-    stamp: float
-    local_pose: F64
-    global_pose: F64
-    loop_points: F64  # returns thinned for loop-closure search (tracking frame)
-    odometry: F64 | None  # odometry pose at the node's time, if any
-
-
-@dataclass(slots=True)
-class SubmapEntry:
-    submap: Submap
-    global_pose: F64
-    node_ids: list[int] = field(default_factory=list)
 
 
 @dataclass(slots=True)
@@ -137,17 +120,6 @@ def _timed_solve(problem: SpaProblem, options: SolverOptions) -> tuple[SolveSumm
     t0 = time.thread_time()
     summary = solve(problem, options)
     return summary, time.thread_time() - t0
-
-
-@dataclass(slots=True)
-class Constraint:
-    submap_id: int
-    node_id: int
-    relative: F64  # node in the submap frame
-    translation_weight: float
-    rotation_weight: float
-    loop_closure: bool
-    score: float = float("nan")
 
 
 class PoseGraph:
@@ -366,68 +338,10 @@ class PoseGraph:
 
     # --- optimization -----------------------------------------------------------------------
     def _problem(self) -> tuple[SpaProblem, int]:
-        o = self.options
-        n_sub = len(self.submaps)
-        poses = np.vstack(
-            [np.array([s.global_pose for s in self.submaps]).reshape(-1, 3)]
-            + [np.array([n.global_pose for n in self.nodes]).reshape(-1, 3)]
-        )
-        c = self.constraints
-        i = [x.submap_id for x in c]
-        j = [n_sub + x.node_id for x in c]
-        z = [x.relative for x in c]
-        tw = [x.translation_weight for x in c]
-        rw = [x.rotation_weight for x in c]
-        hub = [o.huber_scale if x.loop_closure else 0.0 for x in c]
-        # Consecutive nodes: local SLAM motion and odometry motion.
-        m = len(self.nodes) - 1
-        parts_i = [np.asarray(i, dtype=np.int64)]
-        parts_j = [np.asarray(j, dtype=np.int64)]
-        parts_z = [np.asarray(z, dtype=np.float64).reshape(-1, 3)]
-        parts_tw, parts_rw = [np.asarray(tw)], [np.asarray(rw)]
-        parts_h = [np.asarray(hub)]
-        if m > 0:
-            local = np.array([n.local_pose for n in self.nodes])
-            seq = np.arange(m, dtype=np.int64) + n_sub
-            parts_i.append(seq)
-            parts_j.append(seq + 1)
-            parts_z.append(se2.between(local[:-1], local[1:]))
-            parts_tw.append(np.full(m, o.local_slam_pose_translation_weight))
-            parts_rw.append(np.full(m, o.local_slam_pose_rotation_weight))
-            parts_h.append(np.zeros(m))
-            has = np.array([n.odometry is not None for n in self.nodes])
-            both = np.flatnonzero(has[:-1] & has[1:])
-            use_odometry = o.odometry_translation_weight > 0 or o.odometry_rotation_weight > 0
-            if len(both) and use_odometry:
-                odo = np.array(
-                    [n.odometry if n.odometry is not None else np.zeros(3) for n in self.nodes]
-                )
-                z_odo = se2.between(odo[both], odo[both + 1])
-                diff = se2.between(parts_z[1][both], z_odo)
-                ok = (np.hypot(diff[:, 0], diff[:, 1]) <= o.odometry_gate_translation) & (
-                    np.abs(diff[:, 2]) <= o.odometry_gate_rotation
-                )
-                self.odometry_constraints_gated = int(len(both) - ok.sum())
-                both, z_odo = both[ok], z_odo[ok]
-                parts_i.append(seq[both])
-                parts_j.append(seq[both] + 1)
-                parts_z.append(z_odo)
-                parts_tw.append(np.full(len(both), o.odometry_translation_weight))
-                parts_rw.append(np.full(len(both), o.odometry_rotation_weight))
-                parts_h.append(np.zeros(len(both)))
-        fixed = np.zeros(len(poses), dtype=bool)
-        if n_sub:
-            fixed[0] = True
-        g = SpaProblem(
-            poses,
-            np.concatenate(parts_i),
-            np.concatenate(parts_j),
-            np.concatenate(parts_z),
-            SpaProblem.diagonal_sqrt_info(np.concatenate(parts_tw), np.concatenate(parts_rw)),
-            np.concatenate(parts_h),
-            fixed,
-        )
-        return g, n_sub
+        g, gated = build_problem(self.submaps, self.nodes, self.constraints, self.options)
+        if gated is not None:
+            self.odometry_constraints_gated = gated
+        return g, len(self.submaps)
 
     def optimize(self, final: bool = False) -> None:
         """Solve now, in this thread (after applying a background solve still running)."""

@@ -4,13 +4,13 @@ from surveyor.mapping.scan_matching.branch_and_bound import (
     BranchAndBoundMatcher,
     BranchAndBoundOptions,
     BranchAndBoundResult,
-    PrecomputationGrids,
 )
 from surveyor.mapping.scan_matching.least_squares import (
     LeastSquaresMatcher,
     LeastSquaresOptions,
     LeastSquaresResult,
 )
+from surveyor.mapping.scan_matching.precomputation_grids import PrecomputationGrids
 from surveyor.mapping.scan_matching.real_time_correlative import (
     CorrelativeResult,
     RealTimeCorrelativeMatcher,

@@ -22,11 +22,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 from pydantic import BaseModel, ConfigDict, Field
 
 from surveyor.core.arrays import F64
-from surveyor.mapping.probability_grid import MIN_PROBABILITY, VALUE_TO_PROBABILITY, ProbabilityGrid
+from surveyor.mapping.probability_grid import ProbabilityGrid
+from surveyor.mapping.scan_matching.grid_interpolation import bicubic, grid_args, interpolate_many
 
 
 class LeastSquaresOptions(BaseModel):
@@ -77,8 +78,8 @@ class LeastSquaresMatcher:
             return LeastSquaresResult(p0, 0.0, 0.0, 0, True)
         # Unwrap the prior next to the start so the rotation cost sees the short way round.
         prior_th = p0[2] + math.remainder(prior[2] - p0[2], 2 * math.pi)
-        out, c0, c1, iters, conv = _solve(
-            *_grid_args(grid),
+        out, c0, c1, iters, conv = solve_pose(
+            *grid_args(grid),
             pts,
             p0[0],
             p0[1],
@@ -97,100 +98,12 @@ class LeastSquaresMatcher:
         return LeastSquaresResult(out, float(c0), float(c1), int(iters), bool(conv))
 
 
-def _grid_args(grid: ProbabilityGrid) -> tuple[np.ndarray, np.ndarray, float, float, float]:
-    """What every kernel needs of a grid: values, value→probability table, origin, cell size."""
-    return grid.values, VALUE_TO_PROBABILITY, grid.origin[0], grid.origin[1], grid.resolution
-
-
 def interpolate(grid: ProbabilityGrid, points: F64) -> tuple[F64, F64]:
     """Smoothed probability ``M`` and its gradient ``(dM/dx, dM/dy)`` at ``(N, 2)`` points."""
     pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64)[:, :2])
     out = np.empty((len(pts), 3))
-    _interpolate_many(*_grid_args(grid), pts, out)
+    interpolate_many(*grid_args(grid), pts, out)
     return out[:, 0], out[:, 1:]
-
-
-@njit(cache=True)
-def _cell(values, table, ix, iy):  # pragma: no cover - numba
-    if 0 <= ix < values.shape[1] and 0 <= iy < values.shape[0]:
-        return table[values[iy, ix]]
-    return MIN_PROBABILITY
-
-
-@njit(cache=True)
-def _row(values, table, ix, cy, w0, w1, w2, w3, d0, d1, d2, d3):  # pragma: no cover - numba
-    g0 = table[values[cy, ix - 1]]
-    g1 = table[values[cy, ix]]
-    g2 = table[values[cy, ix + 1]]
-    g3 = table[values[cy, ix + 2]]
-    return w0 * g0 + w1 * g1 + w2 * g2 + w3 * g3, d0 * g0 + d1 * g1 + d2 * g2 + d3 * g3
-
-
-@njit(cache=True)
-def _row_checked(values, table, ix, cy, w0, w1, w2, w3, d0, d1, d2, d3):  # pragma: no cover
-    g0 = _cell(values, table, ix - 1, cy)
-    g1 = _cell(values, table, ix, cy)
-    g2 = _cell(values, table, ix + 1, cy)
-    g3 = _cell(values, table, ix + 2, cy)
-    return w0 * g0 + w1 * g1 + w2 * g2 + w3 * g3, d0 * g0 + d1 * g1 + d2 * g2 + d3 * g3
-
-
-@njit(cache=True)
-def _bicubic(values, table, ox, oy, res, x, y):  # pragma: no cover - numba
-    """Catmull-Rom value and gradient (per metre) at (x, y); samples at cell centres."""
-    u = (x - ox) / res - 0.5
-    v = (y - oy) / res - 0.5
-    iu = math.floor(u)
-    iv = math.floor(v)
-    t = u - iu
-    s = v - iv
-    ix = int(iu)
-    iy = int(iv)
-    t2 = t * t
-    t3 = t2 * t
-    wx0 = 0.5 * (-t + 2.0 * t2 - t3)
-    wx1 = 0.5 * (2.0 - 5.0 * t2 + 3.0 * t3)
-    wx2 = 0.5 * (t + 4.0 * t2 - 3.0 * t3)
-    wx3 = 0.5 * (-t2 + t3)
-    dx0 = 0.5 * (-1.0 + 4.0 * t - 3.0 * t2)
-    dx1 = 0.5 * (-10.0 * t + 9.0 * t2)
-    dx2 = 0.5 * (1.0 + 8.0 * t - 9.0 * t2)
-    dx3 = 0.5 * (-2.0 * t + 3.0 * t2)
-    s2 = s * s
-    s3 = s2 * s
-    wy0 = 0.5 * (-s + 2.0 * s2 - s3)
-    wy1 = 0.5 * (2.0 - 5.0 * s2 + 3.0 * s3)
-    wy2 = 0.5 * (s + 4.0 * s2 - 3.0 * s3)
-    wy3 = 0.5 * (-s2 + s3)
-    dy0 = 0.5 * (-1.0 + 4.0 * s - 3.0 * s2)
-    dy1 = 0.5 * (-10.0 * s + 9.0 * s2)
-    dy2 = 0.5 * (1.0 + 8.0 * s - 9.0 * s2)
-    dy3 = 0.5 * (-2.0 * s + 3.0 * s2)
-    ny, nx = values.shape
-    if 1 <= ix < nx - 2 and 1 <= iy < ny - 2:
-        # Interior fast path: no per-sample bounds checks.
-        r0 = _row(values, table, ix, iy - 1, wx0, wx1, wx2, wx3, dx0, dx1, dx2, dx3)
-        r1 = _row(values, table, ix, iy, wx0, wx1, wx2, wx3, dx0, dx1, dx2, dx3)
-        r2 = _row(values, table, ix, iy + 1, wx0, wx1, wx2, wx3, dx0, dx1, dx2, dx3)
-        r3 = _row(values, table, ix, iy + 2, wx0, wx1, wx2, wx3, dx0, dx1, dx2, dx3)
-    else:
-        r0 = _row_checked(values, table, ix, iy - 1, wx0, wx1, wx2, wx3, dx0, dx1, dx2, dx3)
-        r1 = _row_checked(values, table, ix, iy, wx0, wx1, wx2, wx3, dx0, dx1, dx2, dx3)
-        r2 = _row_checked(values, table, ix, iy + 1, wx0, wx1, wx2, wx3, dx0, dx1, dx2, dx3)
-        r3 = _row_checked(values, table, ix, iy + 2, wx0, wx1, wx2, wx3, dx0, dx1, dx2, dx3)
-    val = wy0 * r0[0] + wy1 * r1[0] + wy2 * r2[0] + wy3 * r3[0]
-    gu = wy0 * r0[1] + wy1 * r1[1] + wy2 * r2[1] + wy3 * r3[1]
-    gv = dy0 * r0[0] + dy1 * r1[0] + dy2 * r2[0] + dy3 * r3[0]
-    return val, gu / res, gv / res
-
-
-@njit(cache=True)
-def _interpolate_many(values, table, ox, oy, res, pts, out):  # pragma: no cover - numba
-    for i in range(pts.shape[0]):
-        val, gx, gy = _bicubic(values, table, ox, oy, res, pts[i, 0], pts[i, 1])
-        out[i, 0] = val
-        out[i, 1] = gx
-        out[i, 2] = gy
 
 
 @njit(cache=True)
@@ -210,7 +123,7 @@ def _evaluate(
         qy = pts[i, 1]
         wx = c * qx - s * qy + x
         wy = s * qx + c * qy + y
-        m, gx, gy = _bicubic(values, table, ox, oy, res, wx, wy)
+        m, gx, gy = bicubic(values, table, ox, oy, res, wx, wy)
         r = w_o * (1.0 - m)
         j0 = -w_o * gx
         j1 = -w_o * gy
@@ -259,7 +172,7 @@ def _solve3(a, b, out):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def _solve(
+def solve_pose(
     values, table, ox, oy, res, pts, x, y, th, px, py, pth, w_o, w_t, w_r, max_iter, ftol, ptol
 ):  # pragma: no cover - numba
     jtj = np.zeros((3, 3))
@@ -339,165 +252,3 @@ def _solve(
     out[1] = y
     out[2] = th
     return out, initial, cost, it, converged
-
-
-@dataclass(frozen=True, slots=True)
-class BatchMatch:
-    poses: F64  # (M, 3) optimised poses in the grid frame
-    information: F64  # (M, 3, 3) curvature of the occupied-space cost at each result
-
-
-# Finite-difference steps of the curvature (m, m, rad): a fifth of a 5 cm cell and about the
-# angle that moves a point at 3 m as far, so the cost is sampled where it is still quadratic.
-_CURVATURE_STEPS = (0.01, 0.01, 0.0035)
-
-
-def match_batch(
-    grid: ProbabilityGrid,
-    points: F64,
-    offsets: np.ndarray,
-    initial_poses: F64,
-    options: LeastSquaresOptions,
-) -> BatchMatch:
-    """Refine many scans against one grid in one parallel kernel.
-
-    Scan ``k`` is ``points[offsets[k]:offsets[k+1]]`` (tracking frame), started and pulled
-    toward ``initial_poses[k]``. Each scan also gets the curvature (Hessian) of its
-    occupied-space cost at the result, by finite differences and with negative curvature
-    clipped: near zero along a corridor, high across it, which is how sure the match is in each
-    direction. (The Gauss-Newton JᵀJ would not do: at a well-aligned optimum the points sit on
-    the probability ridge, where the gradient and with it JᵀJ vanish.)
-    """
-    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64)[:, :2])
-    off = np.ascontiguousarray(offsets, dtype=np.int64)
-    init = np.ascontiguousarray(initial_poses, dtype=np.float64).reshape(-1, 3)
-    if len(off) != len(init) + 1:
-        raise ValueError("offsets must have one entry more than initial_poses")
-    poses = np.empty_like(init)
-    info = np.zeros((len(init), 3, 3))
-    o = options
-    _match_batch(
-        *_grid_args(grid),
-        pts,
-        off,
-        init,
-        o.occupied_space_weight,
-        o.translation_weight,
-        o.rotation_weight,
-        o.max_iterations,
-        o.function_tolerance,
-        o.parameter_tolerance,
-        np.array(_CURVATURE_STEPS),
-        poses,
-        info,
-    )
-    return BatchMatch(poses, info)
-
-
-@njit(cache=True)
-def _occupied_cost(values, table, ox, oy, res, pts, x, y, th, w_o):  # pragma: no cover - numba
-    c = math.cos(th)
-    s = math.sin(th)
-    cost = 0.0
-    for i in range(pts.shape[0]):
-        m, _, _ = _bicubic(
-            values,
-            table,
-            ox,
-            oy,
-            res,
-            c * pts[i, 0] - s * pts[i, 1] + x,
-            s * pts[i, 0] + c * pts[i, 1] + y,
-        )
-        r = w_o * (1.0 - m)
-        cost += r * r
-    return 0.5 * cost
-
-
-@njit(cache=True)
-def _curvature(values, table, ox, oy, res, pts, pose, w_o, steps, out):  # pragma: no cover
-    """Finite-difference Hessian of the occupied-space cost, projected to PSD, into out.
-
-    Central differences on the diagonal, one-sided for the cross terms: 10 cost evaluations."""
-    h = np.zeros((3, 3))
-    plus = np.zeros(3)
-    p = pose.copy()
-    c0 = _occupied_cost(values, table, ox, oy, res, pts, p[0], p[1], p[2], w_o)
-    for a in range(3):
-        p[:] = pose
-        p[a] += steps[a]
-        plus[a] = _occupied_cost(values, table, ox, oy, res, pts, p[0], p[1], p[2], w_o)
-        p[a] -= 2.0 * steps[a]
-        cm = _occupied_cost(values, table, ox, oy, res, pts, p[0], p[1], p[2], w_o)
-        h[a, a] = (plus[a] - 2.0 * c0 + cm) / (steps[a] * steps[a])
-    for a in range(3):
-        for b in range(a + 1, 3):
-            p[:] = pose
-            p[a] += steps[a]
-            p[b] += steps[b]
-            cab = _occupied_cost(values, table, ox, oy, res, pts, p[0], p[1], p[2], w_o)
-            h[a, b] = (cab - plus[a] - plus[b] + c0) / (steps[a] * steps[b])
-            h[b, a] = h[a, b]
-    ev, vec = np.linalg.eigh(h)
-    for i in range(3):
-        ev[i] = max(ev[i], 0.0)
-    for i in range(3):
-        for j in range(3):
-            acc = 0.0
-            for k in range(3):
-                acc += vec[i, k] * ev[k] * vec[j, k]
-            out[i, j] = acc
-
-
-@njit(cache=True, parallel=True)
-def _match_batch(
-    values,
-    table,
-    ox,
-    oy,
-    res,
-    pts,
-    off,
-    init,
-    w_occ,
-    w_t,
-    w_r,
-    max_iter,
-    ftol,
-    ptol,
-    steps,
-    poses,
-    info,
-):  # pragma: no cover - numba
-    for k in prange(init.shape[0]):
-        a = off[k]
-        b = off[k + 1]
-        x, y, th = init[k, 0], init[k, 1], init[k, 2]
-        if b - a == 0:
-            poses[k, 0], poses[k, 1], poses[k, 2] = x, y, th
-            continue
-        scan = pts[a:b]
-        w_o = w_occ / math.sqrt(b - a)
-        out, _, _, _, _ = _solve(
-            values,
-            table,
-            ox,
-            oy,
-            res,
-            scan,
-            x,
-            y,
-            th,
-            x,
-            y,
-            th,
-            w_o,
-            w_t,
-            w_r,
-            max_iter,
-            ftol,
-            ptol,
-        )
-        out[2] = (out[2] + math.pi) % (2.0 * math.pi) - math.pi
-        poses[k, 0], poses[k, 1], poses[k, 2] = out[0], out[1], out[2]
-        _curvature(values, table, ox, oy, res, scan, out, w_o, steps, info[k])

@@ -1,0 +1,40 @@
+"""What the 2D pose graph is made of: nodes (scans), submaps and the constraints between them.
+
+Frames: a node has a *local* pose (from local SLAM) and a *global* pose (optimized); a
+submap's global pose is the frame of its grid. A constraint says where a node sits in a
+submap's frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from surveyor.core.arrays import F64
+from surveyor.mapping.submaps import Submap
+
+
+@dataclass(slots=True)
+class Node:
+    stamp: float
+    local_pose: F64
+    global_pose: F64
+    loop_points: F64  # returns thinned for loop-closure search (tracking frame)
+    odometry: F64 | None  # odometry pose at the node's time, if any
+
+
+@dataclass(slots=True)
+class SubmapEntry:
+    submap: Submap
+    global_pose: F64
+    node_ids: list[int] = field(default_factory=list)
+
+
+@dataclass(slots=True)
+class Constraint:
+    submap_id: int
+    node_id: int
+    relative: F64  # node in the submap frame
+    translation_weight: float
+    rotation_weight: float
+    loop_closure: bool
+    score: float = float("nan")

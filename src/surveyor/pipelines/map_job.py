@@ -1,0 +1,217 @@
+"""The mapping job (``surveyor map``): a log in, a map, trajectories and a report out.
+
+The steps: open the log and pick its topics (:mod:`surveyor.pipelines.log_source`); measure the
+scan stamps and choose the profile (:mod:`surveyor.pipelines.profiles`); feed every message
+through the sensors layer into the :class:`~surveyor.mapping.map_builder.MapBuilder`; write the
+products (:mod:`surveyor.pipelines.products`): ``config.yaml`` as used, ``trajectory.tum``
+(base_link), ``scan_poses.tum`` (the scanner), ``map.yaml`` + ``map.pgm`` + ``map.png`` and
+``report.json``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from surveyor.core.errors import InputError
+from surveyor.core.messages import Imu, LaserScan, Message, Odometry, TransformStamped, WheelState
+from surveyor.core.trajectory import Trajectory
+from surveyor.mapping.map_builder import MapBuilder, MapInputs, MapResult, PhaseProgress
+from surveyor.mapping.map_config import MapConfig
+from surveyor.mapping.scan_input import ScanFilter
+from surveyor.odometry.wheel_params import WheelParams
+from surveyor.pipelines.log_source import LogSource
+from surveyor.pipelines.products import Products
+from surveyor.pipelines.profiles import (
+    AUTO,
+    ProfileChoice,
+    ScanStampProperties,
+    choose_map_profile,
+    with_profile,
+)
+from surveyor.pipelines.scan_filters import scan_filter
+from surveyor.sensors.stamp_quality import burst_fraction
+
+Progress = Callable[[int, int, float], None]  # scans done, scans total, log seconds done
+
+
+@dataclass
+class MappingResult:
+    trajectory: Trajectory  # one row per scan, tracking frame in the map frame
+    report: dict[str, object]
+    warnings: list[str] = field(default_factory=list)
+    profile: ProfileChoice | None = None
+
+
+@dataclass
+class MapTopics:
+    scan: str
+    odometry: str | None  # an Odometry or (integrated here) WheelState topic
+    wheels: bool  # the odometry topic carries WheelState messages
+    fused_imu: str | None  # fused with the odometry for the prediction
+    gravity_imu: str | None  # levels the scans
+    transforms: list[str]
+
+    def streamed(self) -> list[str]:
+        out = [self.scan] + ([self.odometry] if self.odometry else []) + self.transforms
+        for imu in (self.fused_imu, self.gravity_imu):
+            if imu is not None and imu not in out:
+                out.append(imu)
+        return out
+
+
+def pick_topics(src: LogSource, cfg: MapConfig) -> MapTopics:
+    """The topics to map from, as the configuration asks or, by default, the first of each."""
+    c = cfg.input
+    scan = src.pick("LaserScan", c.scan_topic)
+    if scan is None:
+        raise InputError(str(src.path), "no LaserScan topic to map")
+    odom = src.pick("Odometry", c.odom_topic) if c.use_odometry else None
+    wheels = False
+    if odom is None and c.use_odometry and c.odom_topic is None:
+        # No odometry topic but wheel encoders / speed+steering: integrate them.
+        odom = src.pick("WheelState")
+        wheels = odom is not None
+    imu = src.pick("Imu")
+    fused = imu if c.fuse_imu and odom is not None else None
+    gravity = imu if cfg.local_slam.use_imu_gravity_alignment else None
+    return MapTopics(scan, odom, wheels, fused, gravity, src.topics_of("TransformStamped"))
+
+
+def map_log(
+    path: str | Path,
+    out_dir: str | Path,
+    config: MapConfig | None = None,
+    progress: Progress | None = None,
+    profile: str = AUTO,
+    on_profile: Callable[[ProfileChoice], None] | None = None,
+    on_phase: PhaseProgress | None = None,
+) -> MappingResult:
+    """Run SLAM on a log and write the products into ``out_dir``."""
+    cfg = config or MapConfig()
+    path = Path(path)
+    wall0 = time.perf_counter()
+    products = Products(out_dir)
+    with LogSource(path, echo=cfg.input.echo) as src:
+        topics = pick_topics(src, cfg)
+        stamps = ScanStampProperties(topics.scan, burst_fraction(src.stamps(topics.scan)))
+        choice = choose_map_profile(profile, stamps, cfg.input.burst_threshold)
+        cfg = with_profile(cfg, choice)
+        if on_profile is not None:
+            on_profile(choice)
+        products.config(cfg)  # as used, with the profile
+        total = src.count(topics.scan)
+        builder = MapBuilder(
+            cfg,
+            _inputs(cfg, src, topics, scan_filter(cfg.sensors)),
+            None if progress is None else (lambda done, sec: progress(done, total, sec)),
+            on_phase,
+        )
+        scans_read = feed(builder, src.stream(cfg.sensors, topics.streamed()), topics.scan)
+        builder.drain()
+        read_report, sensor_report = src.read_report, src.sensor_report
+    if not builder.scan_stamps:
+        raise InputError(str(path), f"no usable scans on {topics.scan}")
+    result = builder.finish()
+    products.trajectory(result.trajectory, "trajectory.tum")
+    # The scanner's own poses: what benchmarks built from laser poses (the Freiburg relations,
+    # CARMEN's FLASER poses) measure; differs from trajectory.tum by the mounting offset.
+    products.trajectory(result.scan_poses, "scan_poses.tum")
+    products.occupancy(result.grid, png=cfg.output.write_png)
+    warnings = [f"{path}: {w}" for w in result.warnings]
+    repairs = repair_summary(sensor_report)
+    if repairs:
+        warnings.append(f"{path}: sensor repairs: {repairs}")
+    read_report.skipped.update(result.skipped)
+    wall = time.perf_counter() - wall0
+    report = _report(path, cfg, topics, choice, result, scans_read, wall)
+    report.update(
+        messages_skipped=dict(read_report.skipped),
+        problems=read_report.problems[:20],
+        clock_offsets=sensor_report["clock_offsets"],
+        dropped=sensor_report["dropped"],
+        reordered=sensor_report["reordered"],
+        sensors=sensor_report,
+        warnings=warnings,
+        scan_stamp_burst_fraction=stamps.burst_fraction,
+    )
+    products.report(report)
+    return MappingResult(result.trajectory, report, warnings, choice)
+
+
+def _inputs(
+    cfg: MapConfig, src: LogSource, topics: MapTopics, filters: ScanFilter | None
+) -> MapInputs:
+    wheels = None
+    if topics.wheels or topics.fused_imu is not None:
+        wheels = cfg.input.wheels or WheelParams.of_reader(src.reader)
+    return MapInputs(
+        odometry=topics.odometry is not None,
+        wheels=wheels,
+        fuse_imu=topics.fused_imu is not None,
+        level_with_imu=topics.gravity_imu is not None,
+        scan_filter=filters,
+    )
+
+
+def feed(builder: MapBuilder, stream: Iterable[tuple[str, Message]], scan_topic: str) -> int:
+    """Every message of the stream to the builder; returns the scans read on ``scan_topic``."""
+    scans = 0
+    for topic, msg in stream:
+        if isinstance(msg, TransformStamped):
+            builder.add_transform(msg)
+        elif isinstance(msg, Imu):
+            builder.add_imu(msg)
+        elif isinstance(msg, (Odometry, WheelState)):
+            builder.add_odometry(msg)
+        elif isinstance(msg, LaserScan) and topic == scan_topic:
+            scans += 1
+            builder.add_scan(msg)
+    return scans
+
+
+def _report(
+    path: Path,
+    cfg: MapConfig,
+    topics: MapTopics,
+    choice: ProfileChoice,
+    result: MapResult,
+    scans_read: int,
+    wall: float,
+) -> dict[str, Any]:
+    stats = dict(result.stats)
+    gravity = stats.pop("gravity_alignment")
+    if isinstance(gravity, dict):
+        gravity = {"imu_topic": topics.gravity_imu, **gravity}
+    log_seconds = float(stats["log_seconds"])  # type: ignore[arg-type]
+    return {
+        "input": str(path),
+        "profile": choice.name,
+        "profile_reasons": choice.reasons,
+        "profile_keys": choice.changed,
+        "scan_topic": topics.scan,
+        "odom_topic": topics.odometry,
+        "imu_topic": topics.fused_imu,
+        "scans_read": scans_read,
+        **stats,
+        "wall_seconds": wall,
+        "real_time_factor": log_seconds / wall if wall > 0 else None,
+        "odometry_constraints": cfg.input.odometry_constraints if topics.odometry else None,
+        "gravity_alignment": gravity,
+    }
+
+
+def repair_summary(rep: dict[str, Any]) -> str:
+    """One line of what the sensors layer changed, empty when nothing."""
+    parts = [f"{t} {v:+.3f} s" for t, v in rep["clock_offsets"].items() if v != 0.0]
+    parts = ["clock " + ", ".join(parts)] if parts else []
+    for key in ("reordered", "dropped", "repaired", "removed"):
+        items = [f"{k} {n}" for k, n in rep[key].items() if n]
+        if items:
+            parts.append(f"{key} " + ", ".join(items))
+    if rep["virtual_imu"]:
+        parts.append(f"virtual IMU messages {rep['virtual_imu']}")
+    return "; ".join(parts)

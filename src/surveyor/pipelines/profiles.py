@@ -1,0 +1,82 @@
+"""Profiles: named configuration layers chosen from a log's measured properties.
+
+A profile is a shipped YAML file (``surveyor/configs/profiles/NAME.yaml``) whose keys replace
+the defaults the user did not set. The runner measures the log, chooses a profile with the
+reasons that led to it, prints both and writes them to the report; ``--profile NAME`` forces a
+profile and ``--profile none`` maps without one. Nothing else changes options behind the user's
+back.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TypeVar
+
+from pydantic import BaseModel
+
+from surveyor.core.config import apply_profile
+from surveyor.core.config_docs import profile_data, profile_names
+
+M = TypeVar("M", bound=BaseModel)
+
+AUTO = "auto"
+NONE = "none"
+DELIVERY_TIME_STAMPS = "delivery_time_stamps"
+
+
+@dataclass
+class ScanStampProperties:
+    """What the profile choice of a mapping run looks at."""
+
+    topic: str
+    burst_fraction: float  # share of consecutive scan-stamp gaps under 0.2 × the median gap
+
+
+@dataclass
+class ProfileChoice:
+    name: str | None  # None: no profile
+    reasons: list[str] = field(default_factory=list)
+    changed: list[str] = field(default_factory=list)  # the keys the profile set
+
+    def summary(self) -> str:
+        """One line for the console: the profile and why."""
+        return f"profile {self.name or NONE}: {'; '.join(self.reasons)}"
+
+
+def choose_map_profile(
+    requested: str, stamps: ScanStampProperties, burst_threshold: float
+) -> ProfileChoice:
+    """The profile a mapping run uses: ``requested`` unless it is ``auto``."""
+    if requested == NONE:
+        return ProfileChoice(None, ["asked for with --profile none"])
+    if requested != AUTO:
+        profile_data(requested)  # an unknown name is a ConfigError naming the known ones
+        return ProfileChoice(requested, [f"asked for with --profile {requested}"])
+    if stamps.burst_fraction > burst_threshold:
+        return ProfileChoice(
+            DELIVERY_TIME_STAMPS,
+            [
+                f"{stamps.burst_fraction:.0%} of the scan stamps on {stamps.topic} come in "
+                f"bursts, over input.burst_threshold {burst_threshold:.0%}: they are delivery "
+                "times, not capture times"
+            ],
+        )
+    return ProfileChoice(
+        None,
+        [
+            f"{stamps.burst_fraction:.0%} of the scan stamps on {stamps.topic} come in bursts, "
+            f"within input.burst_threshold {burst_threshold:.0%}"
+        ],
+    )
+
+
+def with_profile(cfg: M, choice: ProfileChoice) -> M:
+    """``cfg`` with the chosen profile's keys, where the user left them at their defaults."""
+    if choice.name is None:
+        return cfg
+    out, choice.changed = apply_profile(cfg, profile_data(choice.name))
+    return out
+
+
+def available_profiles() -> list[str]:
+    return profile_names()
