@@ -63,6 +63,7 @@ def run(name: str, data: Path, out: Path, overrides: list[str]) -> dict[str, obj
         "scanner_trans": at_scanner["abs_trans_mean_m"],
         "scanner_trans_std": at_scanner["abs_trans_std_m"],
         "odometry_lag": report.get("odometry_time_offset"),
+        "profile": report.get("profile") or "none",
         "name": name,
         "trans": score["abs_trans_mean_m"],
         "trans_std": score["abs_trans_std_m"],
@@ -96,7 +97,8 @@ def main() -> None:
             r = run(name, args.data, Path(tmp) / name, args.overrides)
             rows.append(r)
             print(
-                f"{name}: {r['trans']:.4f} ± {r['trans_std']:.4f} m, {r['rot']:.3f}°, "
+                f"{name}: {r['scanner_trans']:.4f} ± {r['scanner_trans_std']:.4f} m at the "
+                f"scanner, {r['rot']:.3f}°, "
                 f"{r['wall']:.1f} s wall ({r['log_seconds'] / r['wall']:.1f}x), "
                 f"{r['peak_mb']:.0f} MB, {r['loops']} loop closures",
                 flush=True,
@@ -108,24 +110,25 @@ def main() -> None:
         + "); default configuration for all three logs.  ",
         f"Date: {dt.date.today().isoformat()}; {os.cpu_count()} cores. Wall time is the whole "
         "`surveyor map` process (start-up, reading, SLAM, final optimization, writing the map). "
-        'Peak memory is the max RSS of that process. "at the scanner" scores `scan_poses.tum` '
-        "(the laser's poses) instead of `trajectory.tum` (base_link): the relations are laser "
-        "poses, so they differ where the laser is off base_link (fr079).",
+        "Peak memory is the max RSS of that process. The logs are scored at the scanner "
+        "(`scan_poses.tum`), the frame the Freiburg relations are in; `trajectory.tum` "
+        "(base_link) differs where the laser is off base_link (fr079). The profile is the one "
+        "`surveyor map` chose from the log (`report.json`).",
         "",
-        "| dataset | abs. trans. error (m) | abs. rot. error (°) | must / goal (m) | "
-        "at the scanner (m) | Cartographer (m / °) | wall (s) | must (s) | real-time factor | "
-        "peak MB | loop closures | odometry lag (s) | relations used/missing |",
-        "|---|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---|",
+        "| dataset | abs. trans. error at the scanner (m) | abs. rot. error (°) | "
+        "must / goal (m) | at base_link (m) | Cartographer (m / °) | wall (s) | must (s) | real-time factor | "
+        "peak MB | loop closures | odometry lag (s) | profile | relations used/missing |",
+        "|---|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---|---|",
     ]
     for r in rows:
         c = CARTOGRAPHER[str(r["name"])]
         lines.append(
-            f"| {r['name']} | {r['trans']:.4f} ± {r['trans_std']:.4f} | "
+            f"| {r['name']} | {r['scanner_trans']:.4f} ± {r['scanner_trans_std']:.4f} | "
             f"{r['rot']:.3f} ± {r['rot_std']:.3f} | ≤ {r['must']} / ≤ {r['goal']} | "
-            f"{r['scanner_trans']:.4f} ± {r['scanner_trans_std']:.4f} | "
+            f"{r['trans']:.4f} ± {r['trans_std']:.4f} | "
             f"{c[0]} / {c[1]} | {r['wall']:.1f} | ≤ {r['wall_must']:.0f} | "
             f"{r['log_seconds'] / r['wall']:.1f}x | {r['peak_mb']:.0f} | {r['loops']} | "
-            f"{r['odometry_lag']} | {r['used']}/{r['missing']} |"
+            f"{r['odometry_lag']} | {r['profile']} | {r['used']}/{r['missing']} |"
         )
     body = "\n".join(lines)
     print(body)

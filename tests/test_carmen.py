@@ -14,7 +14,7 @@ from surveyor.core import se2, se3
 from surveyor.core.messages import LaserScan, Odometry, PoseStamped, TransformStamped
 from surveyor.io.carmen import SICK_ERROR_RANGE, CarmenReader
 from surveyor.io.log_reader import LogReader, open_log
-from tests.conftest import need
+from tests.conftest import LogMapper, need
 
 
 def flaser(ranges, pose, odom, t, name="FLASER"):
@@ -320,13 +320,9 @@ def test_intel_scans_overlap_at_corrected_poses(data_dir: Path) -> None:
     assert err[True] > 0.2
 
 
-def test_csail_with_coarse_stamps_maps_every_scan(data_dir: Path, tmp_path: Path) -> None:
+def test_csail_with_coarse_stamps_maps_every_scan(data_dir: Path, mapped_log: LogMapper) -> None:
     """csail-corrected prints its stamps as 1.13486e+09: before file-order stamping,
     mapping used 2 of its 406 scans (every scan had the same stamp)."""
-    from surveyor.mapping.map_config import MapConfig
-    from surveyor.pipelines.map_job import map_log
-
-    path = need(data_dir / "carmen" / "csail-corrected.log.gz")
-    res = map_log(path, tmp_path / "csail", MapConfig())
-    assert res.report["scans_used"] == 406
-    assert res.report["nodes"] > 300
+    report = mapped_log(need(data_dir / "carmen" / "csail-corrected.log.gz")).report
+    assert report["scans_used"] == 406
+    assert report["nodes"] > 300

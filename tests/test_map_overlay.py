@@ -21,7 +21,6 @@ from surveyor.io.rover_dat import RoverDatReader
 from surveyor.io.tum import read_tum, write_tum
 from surveyor.odometry.wheel_odometry import integrate_wheel_states
 from surveyor.odometry.wheel_params import WheelParams
-from surveyor.pipelines.map_job import map_log
 from surveyor.sensors.scan_points import scan_to_range_data
 from surveyor.viz.map_overlay import (
     COLOURS,
@@ -31,7 +30,7 @@ from surveyor.viz.map_overlay import (
     plot_map_overlay,
     to_grid_frame,
 )
-from tests.conftest import need
+from tests.conftest import LogMapper, need
 
 runner = CliRunner()
 RES = 0.05
@@ -192,12 +191,11 @@ def _revisit_fraction(
     return close / total
 
 
-@pytest.fixture(scope="module")
-def rover_run(data_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
-    log = need(data_dir / "laser" / "rover_exp1.dat")
-    out = tmp_path_factory.mktemp("rover_map")
-    result = map_log(log, out)  # default SLAM parameters: nothing tuned for this log
-    return out, result.report
+@pytest.fixture
+def rover_run(data_dir: Path, mapped_log: LogMapper) -> tuple[Path, dict]:
+    # default SLAM parameters: nothing tuned for this log; mapped once per session
+    run = mapped_log(need(data_dir / "laser" / "rover_exp1.dat"))
+    return run.out, run.report
 
 
 def test_rover_map_walls_agree_on_revisits(data_dir: Path, rover_run: tuple[Path, dict]) -> None:
@@ -220,9 +218,9 @@ def test_rover_map_walls_agree_on_revisits(data_dir: Path, rover_run: tuple[Path
     assert 40.0 < length < 52.0, length
 
 
-def test_rover_overlay_figure(data_dir: Path, rover_run: tuple[Path, dict]) -> None:
+def test_rover_overlay_figure(data_dir: Path, rover_run: tuple[Path, dict], tmp_path: Path) -> None:
     out, _ = rover_run
-    png = out / "overlay.png"
+    png = tmp_path / "overlay.png"  # not into the shared run's folder
     res = runner.invoke(
         app,
         ["plot-map", str(out / "map.yaml"), str(out / "trajectory.tum"), "--label", "SLAM"]

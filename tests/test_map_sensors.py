@@ -20,23 +20,19 @@ alone moves the relation error by 10-15 % either way (measured), the size of the
 from __future__ import annotations
 
 import dataclasses
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
-from surveyor.cli.main import app
 from surveyor.core.messages import Message
 from surveyor.eval.relation_metric import relation_errors
 from surveyor.io.log_reader import open_log, timed_messages
 from surveyor.io.relations_file import Relations, read_relations
 from surveyor.io.ros2_mcap_writer import Ros2McapWriter
-from surveyor.io.tum import read_tum
-from tests.conftest import need
+from tests.conftest import LogMapper, need
 from tests.sensor_logs import IMU_CLOCK_AHEAD_S, IntelImuLog, write_intel_imu_log
 
 SECONDS = 250.0  # long enough for loop closures, short enough to map in ~8 s
@@ -47,7 +43,6 @@ N_BIG = 5  # scans delayed by BIG_DELAY_S in the too_late log
 TOO_LATE_SECONDS = 40.0
 ODOM_SILENT = (95.0, 155.0)  # s after the first message: /odom removed in this span
 
-runner = CliRunner()
 Timed = tuple[str, Message, float]
 
 
@@ -178,33 +173,30 @@ def _within(rel: Relations, t: np.ndarray) -> Relations:
 
 
 class Mapper:
-    """``surveyor map`` on each log once per module, scored on the relations within the
-    clean run's span."""
+    """``surveyor map`` on each log once (the session's ``mapped_log``), scored on the
+    relations within the clean run's span."""
 
-    def __init__(self, logs: Logs, root: Path) -> None:
-        self.logs, self.root = logs, root
+    def __init__(self, logs: Logs, mapped_log: LogMapper) -> None:
+        self.logs, self.mapped_log = logs, mapped_log
         self.runs: dict[str, MapRun] = {}
 
     def __call__(self, name: str) -> MapRun:
         if name in self.runs:
             return self.runs[name]
         span = None if name == "plain" else self("plain").stamps
-        out = self.root / name
-        r = runner.invoke(app, ["map", str(self.logs.paths[name]), "-o", str(out), "--quiet"])
-        assert r.exit_code == 0, r.output
-        report = json.loads((out / "report.json").read_text())
-        traj = read_tum(out / "trajectory.tum")
+        run = self.mapped_log(self.logs.paths[name])
+        traj = run.trajectory()
         errors: dict[str, float | int] = {}
         if name != "too_late":  # a shorter log: not compared
             rel = _within(self.logs.relations, traj.stamps if span is None else span)
             errors = relation_errors(traj, rel).summary()
-        self.runs[name] = MapRun(report, traj.stamps, errors)
+        self.runs[name] = MapRun(run.report, traj.stamps, errors)
         return self.runs[name]
 
 
 @pytest.fixture(scope="module")
-def mapped(logs: Logs, tmp_path_factory: pytest.TempPathFactory) -> Mapper:
-    return Mapper(logs, tmp_path_factory.mktemp("maps"))
+def mapped(logs: Logs, mapped_log: LogMapper) -> Mapper:
+    return Mapper(logs, mapped_log)
 
 
 def _trans(run: MapRun) -> float:

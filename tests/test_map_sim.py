@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -12,17 +13,31 @@ from typer.testing import CliRunner
 from surveyor.cli.main import app
 from surveyor.io.map_files import read_map
 from surveyor.io.tum import read_tum
+from tests.conftest import LogMapper
 
 runner = CliRunner()
+Simulate = Callable[[str], Path]
 
 
-def _simulate_and_map(tmp: Path, world: str, *extra: str) -> dict:
-    sim = tmp / "sim"
-    r = runner.invoke(app, ["sim", world, "-o", str(sim), "--seed", "2"])
-    assert r.exit_code == 0, r.output
-    out = tmp / "map"
-    r = runner.invoke(app, ["map", str(sim), "-o", str(out), "--quiet", *extra])
-    assert r.exit_code == 0, r.output
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory: pytest.TempPathFactory) -> Simulate:
+    """``surveyor sim WORLD --seed 2`` once per world for the module's tests."""
+    root = tmp_path_factory.mktemp("sim")
+    done: dict[str, Path] = {}
+
+    def sim(world: str) -> Path:
+        if world not in done:
+            r = runner.invoke(app, ["sim", world, "-o", str(root / world), "--seed", "2"])
+            assert r.exit_code == 0, r.output
+            done[world] = root / world
+        return done[world]
+
+    return sim
+
+
+def _map_and_score(sim: Path, mapped_log: LogMapper, *extra: str) -> dict:
+    """``surveyor map`` on the simulated log (once per session), scored against its truth."""
+    out = mapped_log(sim, *extra).out
     scans = read_tum(out / "trajectory.tum")
     gt = read_tum(sim / "ground_truth.tum")
     assert len(scans) == len(gt)  # one row per input scan
@@ -46,8 +61,8 @@ def _simulate_and_map(tmp: Path, world: str, *extra: str) -> dict:
 
 
 @pytest.mark.parametrize("world", ["office", "loop"])
-def test_sim_world_maps_within_5cm(tmp_path: Path, world: str) -> None:
-    res = _simulate_and_map(tmp_path, world)
+def test_sim_world_maps_within_5cm(simulated: Simulate, mapped_log: LogMapper, world: str) -> None:
+    res = _map_and_score(simulated(world), mapped_log)
     assert res["ate_rmse_m"] <= 0.05, res
     rep = res["report"]
     assert rep["loop_closure_constraints"] > 0
@@ -58,8 +73,10 @@ def test_sim_world_maps_within_5cm(tmp_path: Path, world: str) -> None:
     assert (grid[known] > 0.65).sum() > 500  # walls were mapped
 
 
-def test_laser_only_mapping_works_and_is_reported(tmp_path: Path) -> None:
-    res = _simulate_and_map(tmp_path, "office", "--no-odometry")
+def test_laser_only_mapping_works_and_is_reported(
+    simulated: Simulate, mapped_log: LogMapper
+) -> None:
+    res = _map_and_score(simulated("office"), mapped_log, "--no-odometry")
     assert res["report"]["odom_topic"] is None
     # Measured 0.73 m on this seed (odometry-aided: < 0.01 m); the bound catches a lost run.
     assert res["ate_rmse_m"] <= 1.0, res

@@ -8,29 +8,30 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from surveyor.cli.main import app
-from tests.conftest import need
+from tests.conftest import LogMapper, need
 
 runner = CliRunner()
 
 
-def test_aces_maps_within_the_must_bound(data_dir: Path, tmp_path: Path) -> None:
-    log = need(data_dir / "slam2d" / "aces.sort.bag")
+def _relations(trajectory: Path, relations: Path) -> dict:
+    r = runner.invoke(app, ["eval", "relations", str(trajectory), str(relations), "--json"])
+    assert r.exit_code == 0, r.output
+    return json.loads(r.stdout)
+
+
+def test_aces_maps_within_the_must_bound(data_dir: Path, mapped_log: LogMapper) -> None:
     rel = need(data_dir / "slam2d" / "aces.relations")
-    out = tmp_path / "aces"
-    r = runner.invoke(app, ["map", str(log), "-o", str(out), "--quiet"])
-    assert r.exit_code == 0, r.output
-    report = json.loads((out / "report.json").read_text())
+    run = mapped_log(need(data_dir / "slam2d" / "aces.sort.bag"))
+    report = run.report
     assert report["scans_used"] == report["scans_read"] == 7374
-    r = runner.invoke(app, ["eval", "relations", str(out / "trajectory.tum"), str(rel), "--json"])
-    assert r.exit_code == 0, r.output
-    res = json.loads(r.stdout)
+    res = _relations(run.out / "trajectory.tum", rel)
     assert res["missing"] == 0
     assert res["abs_trans_mean_m"] <= 0.044, res  # issue #3's bound; Cartographer: 0.0375
     assert res["abs_rot_mean_deg"] <= 1.0, res
 
 
 def test_fr079_at_the_laser_beats_cartographer_and_refinement_helps(
-    data_dir: Path, tmp_path: Path
+    data_dir: Path, mapped_log: LogMapper
 ) -> None:
     """fr079's relations are laser poses (the laser is 0.04 m off base_link), so it is scored at
     the laser too; and the final refinement must improve on the pose graph's trajectory."""
@@ -38,15 +39,8 @@ def test_fr079_at_the_laser_beats_cartographer_and_refinement_helps(
     rel = need(data_dir / "slam2d" / "fr079.relations")
     scores = {}
     for refine in ("true", "false"):
-        out = tmp_path / f"fr079_{refine}"
-        args = ["map", str(log), "-o", str(out), "--quiet", "--set", f"refinement.enabled={refine}"]
-        r = runner.invoke(app, args)
-        assert r.exit_code == 0, r.output
-        r = runner.invoke(
-            app, ["eval", "relations", str(out / "scan_poses.tum"), str(rel), "--json"]
-        )
-        assert r.exit_code == 0, r.output
-        scores[refine] = json.loads(r.stdout)
+        run = mapped_log(log, "--set", f"refinement.enabled={refine}")
+        scores[refine] = _relations(run.out / "scan_poses.tum", rel)
     refined, graph = scores["true"], scores["false"]
     assert refined["missing"] == 0
     assert refined["abs_trans_mean_m"] <= 0.0452, refined  # Cartographer's published 0.0452
