@@ -116,8 +116,8 @@ def main() -> None:
         "`surveyor map` chose from the log (`report.json`).",
         "",
         "| dataset | abs. trans. error at the scanner (m) | abs. rot. error (°) | "
-        "must / goal (m) | at base_link (m) | Cartographer (m / °) | wall (s) | must (s) | real-time factor | "
-        "peak MB | loop closures | odometry lag (s) | profile | relations used/missing |",
+        "must / goal (m) | at base_link (m) | Cartographer (m / °) | wall (s) | must (s) | "
+        "real-time factor | peak MB | loop closures | odometry lag (s) | profile | relations used/missing |",
         "|---|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---|---|",
     ]
     for r in rows:
