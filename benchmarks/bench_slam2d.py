@@ -117,7 +117,8 @@ def main() -> None:
         "",
         "| dataset | abs. trans. error at the scanner (m) | abs. rot. error (°) | "
         "must / goal (m) | at base_link (m) | Cartographer (m / °) | wall (s) | must (s) | "
-        "real-time factor | peak MB | loop closures | odometry lag (s) | profile | relations used/missing |",
+        "real-time factor | peak MB | loop closures | odometry lag (s) | profile | "
+        "relations used/missing |",
         "|---|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---|---|",
     ]
     for r in rows:
