@@ -9,14 +9,17 @@ import pytest
 
 from surveyor.core.errors import ConfigError
 from surveyor.core.messages import LaserScan
-from surveyor.pipelines.scan_filters import LiveFilterChain
+from surveyor.pipelines.scan_filters import (
+    LiveFilterChain,
+    filter_chain_from_yaml,
+    load_filter_chain_options,
+)
 from surveyor.sensors import point_filters as pf
 from surveyor.sensors.filter_chain import (
     EllipseSpec,
     FilterChain,
     FilterChainOptions,
     RangeSpec,
-    load_filter_chain_options,
 )
 
 ALL_TYPES = """
@@ -51,7 +54,7 @@ def write(path: Path, text: str, mtime_ns: int) -> None:
 def test_chain_from_yaml_equals_filters_applied_by_hand(tmp_path: Path) -> None:
     f = tmp_path / "filters.yaml"
     f.write_text(ALL_TYPES)
-    chain = FilterChain.from_yaml(f)
+    chain = filter_chain_from_yaml(f)
     assert chain.names == [
         "range",
         "polygon",
@@ -126,13 +129,13 @@ def test_bad_yaml_is_a_config_error_naming_the_file(tmp_path: Path) -> None:
     f = tmp_path / "bad.yaml"
     f.write_text("filters:\n  - {type: ellipse, a: 1}\n")
     with pytest.raises(ConfigError, match=r"bad\.yaml.*filters\.0"):
-        FilterChain.from_yaml(f)
+        filter_chain_from_yaml(f)
     f.write_text("filters:\n  - {type: elipse, a: 1, b: 1}\n")
     with pytest.raises(ConfigError, match="elipse"):
-        FilterChain.from_yaml(f)
+        filter_chain_from_yaml(f)
     f.write_text("filters:\n  - {type: box, lower: [1, 1], upper: [0, 2], keep_inside: true}\n")
     with pytest.raises(ConfigError, match="lower"):
-        FilterChain.from_yaml(f)
+        filter_chain_from_yaml(f)
 
 
 def test_section_of_a_bigger_file(tmp_path: Path) -> None:

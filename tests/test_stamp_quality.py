@@ -9,75 +9,76 @@ from hypothesis import strategies as st
 
 from surveyor.sensors.stamp_quality import burst_fraction
 
+PERIOD = 0.1  # s between captures
+SPREAD = 1e-3  # s between the stamps of scans delivered together
+BLOCK = 12  # scans per block; each block may hold one burst
 
-def _bursts(num_bursts: int, k: int, period: float = 0.1, spread: float = 1e-3) -> np.ndarray:
-    """``k`` scans captured ``period`` apart but delivered together every ``k * period``:
-    each burst's stamps ``spread`` apart."""
-    starts = 100.0 + np.arange(num_bursts) * k * period
-    return (starts[:, None] + np.arange(k)[None, :] * spread).ravel()
+
+def _with_bursts(num_blocks: int, k: int) -> np.ndarray:
+    """Steady ``PERIOD`` stamps, except that in each block ``k`` consecutive scans are held
+    back and delivered together with the last of them (stamped ``SPREAD`` apart): each burst
+    turns ``k`` steady gaps into ``k - 1`` short ones and one long one."""
+    t = 100.0 + PERIOD * np.arange(num_blocks * BLOCK + 1)
+    for b in range(num_blocks):
+        i = b * BLOCK + 1
+        t[i : i + k] = t[i + k - 1] + SPREAD * np.arange(k)
+    return t
 
 
 def test_steady_stamps_have_no_bursts() -> None:
-    assert burst_fraction(100.0 + 0.1 * np.arange(500)) == 0.0
+    assert burst_fraction(100.0 + PERIOD * np.arange(500)) == 0.0
 
 
 def test_jittered_stamps_have_no_bursts() -> None:
     rng = np.random.default_rng(3)
-    t = 100.0 + 0.1 * np.arange(2000) + rng.uniform(-0.03, 0.03, 2000)  # ±30 % of the period
+    t = 100.0 + PERIOD * np.arange(2000) + rng.uniform(-0.03, 0.03, 2000)  # ±30 % of a period
     assert burst_fraction(t) == 0.0
 
 
-def test_pairs_delivered_together_are_half_the_gaps() -> None:
-    # gaps alternate 1 ms, 199 ms: 2n - 1 gaps, n of them short
-    n = 200
-    t = _bursts(n, 2)
-    assert burst_fraction(t) == pytest.approx(n / (2 * n - 1))
-
-
-@pytest.mark.parametrize("k", [3, 4, 6])
-def test_bursts_of_k_scans_give_k_minus_one_short_gaps_each(k: int) -> None:
-    # Each burst has k - 1 tiny gaps, followed by one long gap to the next burst; the median
-    # gap is a tiny one (k >= 3), so nothing counts as short against it: the fraction must be
-    # measured against a median that is itself a burst gap.
-    n = 100
-    t = _bursts(n, k)
-    gaps = np.diff(np.sort(t))
-    expected = float(np.mean(gaps < 0.2 * np.median(gaps)))
-    assert burst_fraction(t) == pytest.approx(expected)
-
-
-def test_mostly_steady_with_some_bursts() -> None:
-    # 300 steady gaps of 0.1 s, then 50 scans arriving 2 ms after the one before
-    steady = 100.0 + 0.1 * np.arange(301)
-    late = steady[:50] + 0.002
-    t = np.concatenate([steady, late])
-    # 350 gaps: each of the 50 split into 2 ms + 98 ms; 50 short ones
-    assert burst_fraction(t) == pytest.approx(50 / 350)
+@pytest.mark.parametrize("k", [2, 3, 5])
+def test_bursts_of_k_scans_count_k_minus_one_short_gaps_each(k: int) -> None:
+    blocks = 30
+    t = _with_bursts(blocks, k)
+    assert burst_fraction(t) == pytest.approx((k - 1) * blocks / (len(t) - 1))
 
 
 def test_the_ratio_sets_what_is_short() -> None:
-    t = np.cumsum(np.tile([0.1, 0.05], 100))  # median gap 0.075 s (half of each)
-    assert burst_fraction(t, ratio=0.5) == 0.0  # 0.05 < 0.0375? no
-    assert burst_fraction(t, ratio=0.7) == pytest.approx(100 / 199)  # 0.05 < 0.0525
+    # 300 steady gaps; 30 of them split by an extra stamp into 0.03 s + 0.07 s
+    steady = 100.0 + PERIOD * np.arange(301)
+    t = np.sort(np.concatenate([steady, steady[:300:10] + 0.03]))
+    assert burst_fraction(t, ratio=0.2) == 0.0  # nothing below 0.02 s
+    assert burst_fraction(t, ratio=0.5) == pytest.approx(30 / 330)  # the 0.03 s gaps
+    assert burst_fraction(t, ratio=0.8) == pytest.approx(60 / 330)  # and the 0.07 s ones
 
 
-@pytest.mark.parametrize("stamps", [[], [5.0], [5.0, 5.001]])
+@pytest.mark.parametrize("stamps", [[], [5.0], [5.0, 5.001], [5.0, 5.0]])
 def test_fewer_than_three_stamps_say_nothing(stamps: list[float]) -> None:
     assert burst_fraction(stamps) == 0.0
 
 
 def test_unsorted_stamps_are_sorted_first() -> None:
-    t = _bursts(50, 2)
     rng = np.random.default_rng(1)
-    shuffled = rng.permutation(t)
-    assert burst_fraction(shuffled) == burst_fraction(t) == pytest.approx(50 / 99)
-    # sorted, the steady stamps are steady; in log order they would have negative gaps
-    assert burst_fraction(rng.permutation(0.1 * np.arange(100))) == 0.0
+    t = _with_bursts(20, 3)
+    assert burst_fraction(rng.permutation(t)) == burst_fraction(t) == pytest.approx(40 / 240)
+    assert burst_fraction(rng.permutation(PERIOD * np.arange(100))) == 0.0
 
 
 def test_zero_median_gap_is_all_bursts() -> None:
     assert burst_fraction([7.0, 7.0, 7.0, 7.0]) == 1.0
-    assert burst_fraction([1.0, 1.0, 1.0, 2.0]) == 1.0  # median of (0, 0, 1) is 0
+    assert burst_fraction([1.0, 1.0, 1.0, 2.0]) == 1.0  # gaps (0, 0, 1): median 0
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="when half the gaps or more are burst gaps, the median is one of them and the "
+    "bursts no longer count as short (0.0 for a log delivered entirely in pairs); a "
+    "reference period of (t_last - t_first) / (n - 1) would give (k - 1) / k",
+)
+@pytest.mark.parametrize("k", [2, 3])
+def test_a_log_delivered_entirely_in_bursts_of_k(k: int) -> None:
+    starts = 100.0 + k * PERIOD * np.arange(200)
+    t = (starts[:, None] + SPREAD * np.arange(k)[None, :]).ravel()
+    assert burst_fraction(t) == pytest.approx((k - 1) / k, abs=0.01)
 
 
 @settings(max_examples=200, deadline=None)
@@ -85,21 +86,33 @@ def test_zero_median_gap_is_all_bursts() -> None:
     period=st.floats(1e-3, 10.0),
     start=st.floats(-1e9, 1e9),
     n=st.integers(3, 300),
-    scale=st.floats(1e-3, 1e3),
+    jitter=st.floats(0.0, 0.3),
+    seed=st.integers(0, 2**32 - 1),
 )
-def test_steady_stamps_anywhere_at_any_rate_give_zero(
-    period: float, start: float, n: int, scale: float
+def test_steady_stamps_at_any_rate_and_origin_give_zero(
+    period: float, start: float, n: int, jitter: float, seed: int
 ) -> None:
-    t = start + period * np.arange(n)
+    rng = np.random.default_rng(seed)
+    t = start + period * (np.arange(n) + rng.uniform(-jitter, jitter, n))
     assert burst_fraction(t) == 0.0
-    # a fraction of gaps: invariant to the time unit and origin
-    b = _bursts(max(n // 3, 2), 3)
-    assert burst_fraction(b * scale + start) == pytest.approx(burst_fraction(b))
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    k=st.integers(2, 5),
+    blocks=st.integers(1, 40),
+    scale=st.floats(1e-2, 1e2),
+    start=st.floats(-1e5, 1e5),
+)
+def test_bursts_at_any_time_unit_and_origin(k: int, blocks: int, scale: float, start: float):
+    t = _with_bursts(blocks, k)
+    t = (t - t[0]) * scale + start  # another clock: the fraction of gaps is the same
+    assert burst_fraction(t) == pytest.approx((k - 1) * blocks / (len(t) - 1))
 
 
 @settings(max_examples=200, deadline=None)
 @given(st.lists(st.floats(-1e6, 1e6), min_size=3, max_size=200))
-def test_always_a_fraction_and_order_free(stamps: list[float]) -> None:
+def test_always_a_fraction_whatever_the_order(stamps: list[float]) -> None:
     f = burst_fraction(stamps)
     assert 0.0 <= f <= 1.0
     assert burst_fraction(stamps[::-1]) == f

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from surveyor.cli.common import cli_errors, console, job_progress, log_input
+from surveyor.cli.common import cli_errors, job_progress, log_input, rtf_progress, say
 from surveyor.core.config import load_config
 from surveyor.mapping.map_config import MapConfig
 from surveyor.pipelines.map_job import map_log
@@ -50,40 +49,28 @@ def register(app: typer.Typer) -> None:
                 overrides.append("input.use_odometry=false")
             log = log_input(log)  # a `surveyor sim` output folder: its sim.mcap
             cfg = load_config(MapConfig, config, overrides)
-            t0 = time.perf_counter()
             with job_progress("mapping", "scans", quiet) as bar:
                 task = bar.add_task("reading the log", total=None, rtf="")
-
-                def progress(done: int, total: int, log_seconds: float) -> None:
-                    if done % 25 == 0 or done == total:
-                        wall = time.perf_counter() - t0
-                        rtf = f"{log_seconds / wall:5.1f}x real time" if wall > 0 else ""
-                        bar.update(
-                            task, completed=done, total=total, rtf=rtf, description="matching scans"
-                        )
+                progress = rtf_progress(bar, task, digits=1, every=25, description="matching scans")
 
                 def on_phase(name: str) -> None:
                     bar.update(task, description=name)
 
                 def on_profile(choice: ProfileChoice) -> None:
-                    console.print(choice.summary(), markup=False, highlight=False, soft_wrap=True)
+                    say(choice.summary())
 
                 result = map_log(log, out, cfg, progress, profile, on_profile, on_phase)
             r = result.report
             for w in result.warnings:
-                console.print(f"warning: {w}", style="yellow", markup=False, soft_wrap=True)
+                say(f"warning: {w}", style="yellow")
             skipped = sum(r["messages_skipped"].values())  # type: ignore[union-attr]
-            console.print(
+            say(
                 f"{r['scans_used']} scans → {r['nodes']} nodes, {r['submaps']} submaps, "
                 f"{r['loop_closure_constraints']} loop closures; {skipped} messages skipped; "
-                f"{r['wall_seconds']:.1f} s wall, {r['real_time_factor']:.1f}x real time",
-                markup=False,
-                soft_wrap=True,
+                f"{r['wall_seconds']:.1f} s wall, {r['real_time_factor']:.1f}x real time"
             )
-            console.print(
+            say(
                 f"map: {out / 'map.yaml'} (+ map.pgm, map.png); trajectory: "
                 f"{out / 'trajectory.tum'} (+ scan_poses.tum, the scanner's); "
-                f"report: {out / 'report.json'}",
-                markup=False,
-                soft_wrap=True,
+                f"report: {out / 'report.json'}"
             )

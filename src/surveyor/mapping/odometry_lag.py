@@ -1,11 +1,11 @@
 """Estimates how far the odometry stamps lag the scan stamps, from the scans themselves.
 
-Logs often stamp odometry and scans on different latencies: in fr079 the odometry pose stamped t
-is the robot's pose about 0.13 s earlier than the scan stamped t (aces: 0.08 s). Interpolating
-odometry at scan stamps then mispredicts every turn (fr079 odometry: 2.3° mean error on short
-relations, 1.0° once shifted). Scan matching measures the heading change between scans
-independently of odometry, so the lag is the shift that makes odometry's heading increments
-agree best with the matched ones: a 1-D search over candidate lags, re-run as the log goes on.
+Logs often stamp odometry and scans on different latencies: the odometry pose stamped t is
+then the robot's pose some time before the scan stamped t. Interpolating odometry at scan
+stamps then mispredicts every turn, by the heading turned in that time. Scan matching measures
+the heading change between scans independently of odometry, so the lag is the shift that makes
+odometry's heading increments agree best with the matched ones: a 1-D search over candidate
+lags, re-run as the log goes on.
 """
 
 from __future__ import annotations

@@ -1,8 +1,9 @@
 """Final trajectory refinement: every scan matched against the whole optimized map, smoothed.
 
 After the final optimization, the pose graph's submaps are rigid: a submap bent by local SLAM
-drift cannot line up all its nodes with a later pass through the same place (on fr079 the
-node-in-own-submap residuals stay at 2.8 cm). This step lets every scan move on its own:
+drift cannot line up all its nodes with a later pass through the same place (its
+node-in-own-submap constraints stay off by centimetres). This step lets every scan move on its
+own:
 
 1. render one hits-only grid of the whole map from the nodes' poses;
 2. match every scan (nodes and the scans between them) against it, and take the curvature of
@@ -14,7 +15,7 @@ node-in-own-submap residuals stay at 2.8 cm). This step lets every scan move on 
 
 The grid is hits-only on purpose: a free-space map of the whole log erodes the near face of
 walls seen along many rays, and re-matching against it drags every scan toward what it faces
-(measured: +5.5 cm forward on average on aces, and intel's revisits got worse; RESULTS.md).
+(forward, on average, which also pulls revisits apart; figures in benchmarks/RESULTS.md).
 """
 
 from __future__ import annotations
@@ -50,9 +51,12 @@ class RefinementOptions(BaseModel):
     translation_weight: float = Field(1.0, ge=0.0)
     rotation_weight: float = Field(1.0, ge=0.0)
     max_iterations: int = Field(20, ge=1)
-    # Square-root weights of the consecutive-scan motion (m⁻¹, rad⁻¹). Measured
-    # (benchmarks/RESULTS.md): 10 lets intel reach 0.0188 m but gives aces 0.0368 m (0.0344 at
-    # 300); 300 improves all three Freiburg logs.
+    # Square-root weights of the consecutive-scan motion (m⁻¹, rad⁻¹). Strong enough that
+    # the matches' high-frequency jitter does not reach short relations, weak enough that
+    # offsets between passes are still corrected. A weaker chain follows noisy local SLAM
+    # (delivery-time stamps) more closely, a stronger one keeps clean local SLAM smooth; no
+    # data property found predicts which a log wants, so one value serves all logs
+    # (benchmarks/RESULTS.md compares the settings).
     chain_translation_weight: float = Field(300.0, gt=0.0)
     chain_rotation_weight: float = Field(300.0, gt=0.0)
     # Scans with fewer returns get no map term (they follow their neighbours).

@@ -23,8 +23,8 @@ from surveyor.odometry.wheel_params import WheelParams
 # "start" — the earlier one, held until the next (commands; seed 002 Eq. 3.1 uses v_k over
 #         [t_k, t_k+1));
 # "average" — the mean of both ends (trapezoidal): right for an instantaneous reading such as a
-#         steering angle sampled at both ends, the default for steering (noise-free simulated
-#         loop, 60 s at 50 Hz, exact integration: 3 mm final error, 24 mm with "end").
+#         steering angle sampled at both ends, the default for steering ("end" would hold
+#         each angle over the whole interval leading up to it).
 Hold = Literal["end", "start", "average"]
 
 

@@ -13,7 +13,7 @@ adapters and the same stamp re-sorting (``input.reorder_window``), so an estimat
 once that many seconds of newer stamps have arrived, and the IMU samples inside a wheel
 interval are fused with the wheel message that closes it. (The batch window also holds the GPS
 messages; that changes when messages leave it, and so their order only for messages later than
-the window. On the Husky and simulated logs the two give the same poses.)
+the window.)
 
 Virtual IMU messages (``Imu.virtual``, gravity only) are dropped before anything else sees
 them; unusable records are skipped and counted in :attr:`FusedOdometer.skipped`.

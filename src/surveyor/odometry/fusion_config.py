@@ -42,9 +42,9 @@ class FusionInputOptions(_Section):
 
 
 class ProcessNoise(_Section):
-    # Stands for the wheel odometry's systematic errors (scale, slip), which are not white: with
-    # 0.02 the global filter grew so sure of itself that its gate rejected 27 % of the Husky
-    # log's GPS fixes (mean error with GPS fused 2.1 m); 0.1: 3.5 %, 0.96 m.
+    # Stands for the wheel odometry's systematic errors (scale, slip), which are not white: set
+    # too small, the global filter grows so sure of its prediction that its gate rejects good
+    # GPS fixes, and the GPS no longer corrects the drift.
     position: float = Field(0.1, ge=0, description="m/√s, model error of the xy prediction")
     heading: float = Field(0.005, ge=0, description="rad/√s")
     velocity: float = Field(1.0, ge=0, description="m/s/√s: unmodelled acceleration")
@@ -65,7 +65,7 @@ class InitialStd(_Section):
 class MeasurementNoise(_Section):
     wheel_speed: float = Field(0.05, gt=0, description="m/s")
     # Large on purpose: skid-steer wheel yaw rates are off by tens of percent in turns (the
-    # Husky log: wheel ω ≈ 0.74 × gyro ω), so with an IMU the heading should follow the gyro.
+    # wheels slip sideways), so with an IMU the heading should follow the gyro.
     wheel_yaw_rate: float = Field(0.1, gt=0, description="rad/s")
     imu_yaw_rate: float = Field(0.01, gt=0, description="rad/s")
     imu_yaw: float = Field(0.05, gt=0, description="rad, orientation yaw (relative to its first)")
@@ -75,7 +75,7 @@ class MeasurementNoise(_Section):
     # A stationary robot (wheel |v|, |ω| below the thresholds) turns at zero rate: a
     # pseudo-measurement ω = 0 with zero_yaw_rate noise keeps the heading still at rest, and
     # the gyro samples taken then give its bias (imu.rest_bias). The thresholds sit above
-    # the wheel noise of a parked robot (Jackal log: |v| 0.004 m/s, |ω| 0.007 rad/s).
+    # the wheel noise of a parked robot, well below any real motion.
     zero_yaw_rate: float = Field(0.002, gt=0, description="rad/s")
     zero_speed_threshold: float = Field(0.01, ge=0, description="m/s")
     zero_yaw_rate_threshold: float = Field(0.02, ge=0, description="rad/s")
@@ -104,9 +104,9 @@ class FuseOptions(_Section):
     wheel_yaw_rate: Literal["auto"] | bool = "auto"
     imu_timeout: float = Field(0.5, gt=0, description="s")
     imu_yaw_rate: bool = True
-    # Off by default: on the Husky log the magnetometer-referenced yaw bends by up to ~0.8 rad
-    # against the gyro (fused: 18 m mean error vs. GPS instead of 2.5 m), and on the Jackal
-    # log it is the gyro integral again, bias included.
+    # Off by default: a magnetometer-referenced yaw can bend far from the gyro's heading
+    # (magnetic disturbances around a robot), and an IMU without a magnetometer reports the
+    # gyro integral again, bias included: it adds error, or nothing, to the heading.
     imu_orientation: bool = False
     zero_velocity: bool = True
     gps: bool = False  # only the global (map → odom) filter ever takes GPS
@@ -135,7 +135,8 @@ class ImuOptions(_Section):
     # subtracted before fusion. It needs no filter state: a bias *state* is observable only at
     # rest (the wheel yaw rate is not fused with an IMU, see fuse.wheel_yaw_rate), and while
     # driving its prior uncertainty becomes heading uncertainty growing as σ_b·t, which the
-    # UKF's mean turns into a shortened trajectory (Husky log: 2.5 m → 6-10 m mean error).
+    # UKF's mean turns into a shortened trajectory (sigma points spread over headings average
+    # to a shorter step).
     rest_bias: bool = True
     rest_bias_min_samples: int = Field(10, ge=1)
     # ... and from quiet stretches while the wheels drive straight (see

@@ -46,12 +46,11 @@ class RestGyroBias:
     middle sample of a quiet stretch: ``quiet_window`` s with gyro and accelerometer spread
     below ``quiet_gyro_std`` / ``quiet_accel_std`` while the wheels drive straight (their
     mean ``|ω_wheel| < quiet_max_wheel_yaw_rate`` over the window: single wheel readings are
-    too noisy, 0.03 rad/s in the simulator). A wheel yaw-rate *scale* error vanishes at
-    ω = 0, and a quiet IMU rules out the turns a wheel bias could hide. Taking the middle
-    sample (a half-window delay) keeps out the start of a turn the wheels report a sample
-    late: with the newest sample instead, a quarter of the simulator's picks had ω ≠ 0 and
-    the bias came out 20 % low. This is ``imu_mechanization.standstill_mask``'s test,
-    streaming, plus the wheels' word.
+    too noisy). A wheel yaw-rate *scale* error vanishes at ω = 0, and a quiet IMU rules out
+    the turns a wheel bias could hide. Taking the middle sample (a half-window delay) keeps
+    out the start of a turn the wheels report a sample late: the newest sample would often
+    be one where the robot already turns, and bias the estimate. This is
+    ``imu_mechanization.standstill_mask``'s test, streaming, plus the wheels' word.
     """
 
     def __init__(self, opts: ImuOptions) -> None:

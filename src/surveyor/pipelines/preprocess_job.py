@@ -90,7 +90,7 @@ def preprocess_log(
         def done() -> int:
             return merged.total_read() if merged else reader.report.total_read - first_pass
 
-        _write(mcap_path, pipeline, source, pre, done, progress)
+        _write(products.path(mcap_path.name), pipeline, source, pre, done, progress)
     products.record(mcap_path.name)
     rep = pipeline.report
     rep.merged_by_topic = merged is not None

@@ -20,20 +20,22 @@ from surveyor.mapping.probability_grid import ProbabilityGrid
 
 
 class Products:
-    """One job's output folder; ``written`` lists what was written, in order."""
+    """One job's output folder, made when the first product is written (a run that fails
+    before leaves no empty folder); ``written`` lists what was written, in order."""
 
     def __init__(self, out_dir: str | Path) -> None:
         self.dir = Path(out_dir)
         if self.dir.exists() and not self.dir.is_dir():
             raise InputError(str(self.dir), "the output path is a file, not a folder")
-        self.dir.mkdir(parents=True, exist_ok=True)
         self.written: list[Path] = []
 
     def path(self, name: str) -> Path:
+        """Where product ``name`` goes (the folder is made if needed)."""
+        self.dir.mkdir(parents=True, exist_ok=True)
         return self.dir / name
 
     def _done(self, name: str) -> Path:
-        p = self.path(name)
+        p = self.dir / name
         self.written.append(p)
         return p
 

@@ -15,13 +15,46 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 from numpy.typing import NDArray
 from pydantic import ValidationError
 
+from surveyor.core.config import load_config
 from surveyor.core.errors import ConfigError
 from surveyor.core.messages import LaserScan
 from surveyor.sensors.filter_chain import FilterChain, FilterChainOptions, FilterResult
 from surveyor.sensors.sensor_pipeline import SensorOptions
+
+
+def filter_chain_from_yaml(path: str | Path, section: str | None = None) -> FilterChain:
+    """The chain a YAML file (or its dotted ``section``) describes."""
+    return FilterChain(load_filter_chain_options(path, section))
+
+
+def load_filter_chain_options(path: str | Path, section: str | None = None) -> FilterChainOptions:
+    """Options from a YAML file, or from the dotted ``section`` (``sensors.filters``) of one."""
+    if section is None:
+        try:
+            return load_config(FilterChainOptions, path)
+        except ConfigError as e:
+            msg = str(e)
+            raise ConfigError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from e
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as e:
+        raise ConfigError(f"{path}: cannot read config: {e}") from e
+    for part in section.split("."):
+        if not isinstance(data, dict) or part not in data:
+            raise ConfigError(f"{path}: no section {section!r}")
+        data = data[part]
+    if isinstance(data, list):  # a bare list of filters is accepted under a section
+        data = {"filters": data}
+    try:
+        return FilterChainOptions.model_validate(data or {})
+    except ValidationError as e:
+        first = e.errors()[0]
+        loc = ".".join(str(p) for p in first["loc"])
+        raise ConfigError(f"{path}: config value {section}.{loc}: {first['msg']}") from e
 
 
 def scan_filter(opt: SensorOptions) -> FilterChain | LiveFilterChain | None:
@@ -56,7 +89,7 @@ class LiveFilterChain:
         self.errors = 0
         self.last_error: str | None = None
         self._signature = self._stat()
-        self._chain = FilterChain.from_yaml(self.path, section)
+        self._chain = filter_chain_from_yaml(self.path, section)
         self._next_check = clock() + check_interval
 
     @property
@@ -89,7 +122,7 @@ class LiveFilterChain:
             self._fail(f"{self.path}: file disappeared; keeping the last good filter chain")
             return False
         try:
-            chain = FilterChain.from_yaml(self.path, self.section)
+            chain = filter_chain_from_yaml(self.path, self.section)
         except ConfigError as e:
             self._fail(f"{e}; keeping the last good filter chain")
             return False

@@ -85,7 +85,8 @@ class RepairOptions(BaseModel):
 
 
 def _finite(a: np.ndarray) -> bool:
-    # messages carry 3- and 4-vectors: plain floats beat a numpy reduction 3x here
+    # messages carry 3- and 4-vectors: at that size plain floats are cheaper than a numpy
+    # reduction
     return all(map(math.isfinite, a.ravel().tolist()))
 
 

@@ -20,23 +20,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Annotated, Any, Literal, NamedTuple
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
-    ValidationError,
     ValidationInfo,
     field_validator,
 )
 
-from surveyor.core.config import load_config
-from surveyor.core.errors import ConfigError
 from surveyor.core.messages import LaserScan
 from surveyor.sensors import point_filters as pf
 
@@ -190,10 +185,6 @@ class FilterChain:
                 )
             self._specs.append((spec.name or spec.type, spec, const))
 
-    @classmethod
-    def from_yaml(cls, path: str | Path, section: str | None = None) -> FilterChain:
-        return cls(load_filter_chain_options(path, section))
-
     @property
     def names(self) -> list[str]:
         return [name for name, _, _ in self._specs]
@@ -235,29 +226,3 @@ class FilterChain:
         if scan.intensities is not None and len(scan.intensities) == len(scan.ranges):
             inten = np.asarray(scan.intensities)[valid]
         return self.apply(scan.to_points(), inten)
-
-
-def load_filter_chain_options(path: str | Path, section: str | None = None) -> FilterChainOptions:
-    """Options from a YAML file, or from the dotted ``section`` (``sensors.filters``) of one."""
-    if section is None:
-        try:
-            return load_config(FilterChainOptions, path)
-        except ConfigError as e:
-            msg = str(e)
-            raise ConfigError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from e
-    try:
-        data = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as e:
-        raise ConfigError(f"{path}: cannot read config: {e}") from e
-    for part in section.split("."):
-        if not isinstance(data, dict) or part not in data:
-            raise ConfigError(f"{path}: no section {section!r}")
-        data = data[part]
-    if isinstance(data, list):  # a bare list of filters is accepted under a section
-        data = {"filters": data}
-    try:
-        return FilterChainOptions.model_validate(data or {})
-    except ValidationError as e:
-        first = e.errors()[0]
-        loc = ".".join(str(p) for p in first["loc"])
-        raise ConfigError(f"{path}: config value {section}.{loc}: {first['msg']}") from e

@@ -104,7 +104,7 @@ def estimate_lag(
     """
     # The difference span must cover the sampling: over gaps between samples the heading is a
     # straight line, and a rate box narrower than the gap would weigh the signals unequally
-    # (bursty delivery-time stamps, e.g. intel.sort.bag's odometry, have 0.4 s gaps).
+    # (bursty delivery-time stamps leave gaps of several periods between the bursts).
     h = max(0.5 * opt.motion_smoothing_s, _spacing(partner.t), _spacing(target.t))
     start = min(partner.t[0], target.t[0]) - h
     end = max(partner.t[-1], target.t[-1]) + h

@@ -1,1 +1,16 @@
-"""Figures: maps and trajectories, odometry comparisons (matplotlib, imported lazily)."""
+"""Figures: maps and trajectories, odometry comparisons (matplotlib, imported lazily).
+
+Trajectories over an occupancy map (PNG with legend and scale bar), odometry vs. GPS figures.
+"""
+
+from surveyor.core.lazy_exports import attach as _attach
+
+_EXPORTS = {
+    "OverlayPath": "map_overlay",
+    "plot_map_overlay": "map_overlay",
+    "PlotSeries": "odometry_plot",
+    "plot_odometry": "odometry_plot",
+}
+
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = _attach(__name__, _EXPORTS)

@@ -50,8 +50,8 @@ class PoseGraphOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
     optimize_every_n_nodes: int = 90
     # Candidate selection (ours; Cartographer tries every submap in range through its sampler,
-    # which on a 30 m building means ~80 searches per node): the nearest few submaps per new
-    # node, and an evenly spread subset of old nodes per newly finished submap.
+    # which in a building-sized map is most submaps for every node): the nearest few submaps
+    # per new node, and an evenly spread subset of old nodes per newly finished submap.
     max_submaps_per_node: int = 3
     max_old_nodes_per_submap: int = 60
     # Loop-closure verification: matches are kept only when this many candidates against the

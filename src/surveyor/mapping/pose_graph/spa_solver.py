@@ -177,8 +177,8 @@ def _apply_step(poses, var_index, dx):  # type: ignore[no-untyped-def]
 
 
 # Symmetric mode with no pivoting: the damped normal equations are SPD. Minimum-degree
-# ordering matters: with scipy's default COLAMD a 21k-variable pose graph takes ~50 s, with it
-# ~0.2 s (see _fill_reducing_order).
+# ordering matters: scipy's default COLAMD leaves far more fill in the factor of a pose graph,
+# and a large graph's solve becomes far slower (see _fill_reducing_order).
 _LU_OPTIONS: dict = {"diag_pivot_thresh": 0.0, "options": {"SymmetricMode": True}}
 
 
@@ -235,7 +235,7 @@ def _fill_reducing_order(va: NDArray[np.int64], vb: NDArray[np.int64], n_free: i
 
     Minimum degree on the pose-level graph (a third the size of the scalar one, same fill):
     computed once per solve, the factorizations then run with the natural order instead of
-    re-ordering each time (0.09 s → 0.04 s per factorization on the 7k-pose intel graph)."""
+    re-ordering each time, which saves the ordering's share of every factorization."""
     ok = (va >= 0) & (vb >= 0) & (va != vb)
     rows = np.concatenate([va[ok], vb[ok]])
     cols = np.concatenate([vb[ok], va[ok]])

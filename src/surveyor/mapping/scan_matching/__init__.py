@@ -1,31 +1,24 @@
-"""Scan-to-grid matchers: real-time correlative, least squares, branch and bound."""
+"""Scan-to-grid matchers: real-time correlative, least squares, branch and bound.
 
-from surveyor.mapping.scan_matching.branch_and_bound import (
-    BranchAndBoundMatcher,
-    BranchAndBoundOptions,
-    BranchAndBoundResult,
-)
-from surveyor.mapping.scan_matching.least_squares import (
-    LeastSquaresMatcher,
-    LeastSquaresOptions,
-    LeastSquaresResult,
-)
-from surveyor.mapping.scan_matching.precomputation_grids import PrecomputationGrids
-from surveyor.mapping.scan_matching.real_time_correlative import (
-    CorrelativeResult,
-    RealTimeCorrelativeMatcher,
-    RealTimeCorrelativeOptions,
-)
+Each matcher with its options and result, the branch-and-bound precomputation grids, batch matching.
+"""
 
-__all__ = [
-    "BranchAndBoundMatcher",
-    "BranchAndBoundOptions",
-    "BranchAndBoundResult",
-    "CorrelativeResult",
-    "LeastSquaresMatcher",
-    "LeastSquaresOptions",
-    "LeastSquaresResult",
-    "PrecomputationGrids",
-    "RealTimeCorrelativeMatcher",
-    "RealTimeCorrelativeOptions",
-]
+from surveyor.core.lazy_exports import attach as _attach
+
+_EXPORTS = {
+    "BatchMatch": "batch_matching",
+    "match_batch": "batch_matching",
+    "BranchAndBoundMatcher": "branch_and_bound",
+    "BranchAndBoundOptions": "branch_and_bound",
+    "BranchAndBoundResult": "branch_and_bound",
+    "LeastSquaresMatcher": "least_squares",
+    "LeastSquaresOptions": "least_squares",
+    "LeastSquaresResult": "least_squares",
+    "PrecomputationGrids": "precomputation_grids",
+    "CorrelativeResult": "real_time_correlative",
+    "RealTimeCorrelativeMatcher": "real_time_correlative",
+    "RealTimeCorrelativeOptions": "real_time_correlative",
+}
+
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = _attach(__name__, _EXPORTS)

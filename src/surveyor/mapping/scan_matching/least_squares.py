@@ -8,12 +8,12 @@ where ``M`` is the Catmull-Rom bicubic interpolation of the cell probabilities s
 centres (unknown and off-grid cells count as MIN_PROBABILITY) — the residual layout of
 Cartographer's ``CeresScanMatcher2D`` (occupied-space, translation-delta and rotation-delta
 costs, with the occupied-space residuals scaled by 1/√N). The Jacobians are analytic (bicubic
-derivative), and the whole solve is one numba kernel: a 360-point scan takes about 0.1 ms.
+derivative), and the whole solve is one numba kernel, so a match costs no Python per iteration.
 
-With Cartographer's weights the priors are strong: started 5 cm / 1° off with the prior at the
-start, the result stays about half-way (see benchmarks/bench_scan_matching.py). Cartographer
-pulls the translation toward the motion *prediction* and the rotation toward the correlative
-result; pass ``prior_pose`` accordingly.
+With Cartographer's weights the priors are strong: started off the truth with the prior at the
+start, the result stays well short of the truth (benchmarks/bench_scan_matching.py measures how
+far). Cartographer pulls the translation toward the motion *prediction* and the rotation toward
+the correlative result; pass ``prior_pose`` accordingly.
 """
 
 from __future__ import annotations
