@@ -7,7 +7,7 @@ pose and twist). The heading follows the bias-corrected IMU yaw rate, the distan
 ``fuse.wheel_yaw_rate``). No GPS or absolute poses: this is the filter whose pose never jumps,
 which is what a scan matcher's extrapolator wants.
 
-It is :func:`surveyor.odometry.fuse_log.fuse_messages`'s ``fused`` trajectory, one message at a
+It is :func:`surveyor.odometry.fusion_run.fuse_messages`'s ``fused`` trajectory, one message at a
 time: the same :class:`~surveyor.odometry.rep105_fusion.Rep105Fusion` odom filter, the same
 adapters and the same stamp re-sorting (``input.reorder_window``), so an estimate comes out
 once that many seconds of newer stamps have arrived, and the IMU samples inside a wheel

@@ -18,7 +18,6 @@ _EXPORTS = {
     "FilterChain": "filter_chain",
     "FilterChainOptions": "filter_chain",
     "FilterResult": "filter_chain",
-    "load_filter_chain_options": "filter_chain",
     "DispatchOptions": "ordered_dispatch",
     "OrderedDispatcher": "ordered_dispatch",
     "AdaptiveVoxelFilterOptions": "point_filters",
