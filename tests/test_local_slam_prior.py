@@ -31,7 +31,7 @@ def test_wrong_prediction_is_overruled() -> None:
     start = se2.compose(truth, [0.01, 0.0, 0.0])
     strong = LeastSquaresMatcher(b.options.least_squares).match(g, pts, start, prior).pose
     assert math.hypot(*(strong[:2] - truth[:2])) > 0.02  # the default pull holds it off
-    pose = b._check_prior(g, pts, strong, prior)
+    pose = b.check_prior(g, pts, strong, prior)
     assert b.prior_overruled == 1
     assert math.hypot(*(pose[:2] - truth[:2])) < 0.01
 
@@ -40,6 +40,6 @@ def test_right_prediction_is_kept() -> None:
     g, truth, pts, b = _setup()
     prior = se2.compose(truth, [0.01, 0.0, 0.002])
     strong = LeastSquaresMatcher(b.options.least_squares).match(g, pts, prior, prior).pose
-    pose = b._check_prior(g, pts, strong, prior)
+    pose = b.check_prior(g, pts, strong, prior)
     assert b.prior_overruled == 0
     np.testing.assert_array_equal(pose, strong)

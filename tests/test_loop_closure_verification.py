@@ -14,19 +14,19 @@ def _c(node: int, submap: int = 0) -> Constraint:
 
 def test_agreeing_matches_are_accepted_together_and_outliers_wait() -> None:
     g = PoseGraph(PoseGraphOptions(loop_closure_min_agreeing=3))
-    g._verify(_c(1), np.array([0.5, 0.1, 0.02]))
-    g._verify(_c(2), np.array([3.0, -2.0, 0.4]))  # a look-alike place: disagrees
-    g._verify(_c(3), np.array([0.55, 0.12, 0.025]))
+    g.verify_closure(_c(1), np.array([0.5, 0.1, 0.02]))
+    g.verify_closure(_c(2), np.array([3.0, -2.0, 0.4]))  # a look-alike place: disagrees
+    g.verify_closure(_c(3), np.array([0.55, 0.12, 0.025]))
     assert g.constraints == []
-    g._verify(_c(4), np.array([0.48, 0.05, 0.015]))
+    g.verify_closure(_c(4), np.array([0.48, 0.05, 0.015]))
     assert sorted(c.node_id for c in g.constraints) == [1, 3, 4]
-    assert [c.node_id for c, _ in g._pending[0]] == [2]
+    assert [c.node_id for c, _ in g.pending_closures[0]] == [2]
 
 
 def test_agreement_is_per_submap() -> None:
     g = PoseGraph(PoseGraphOptions(loop_closure_min_agreeing=2))
-    g._verify(_c(1, submap=0), np.zeros(3))
-    g._verify(_c(2, submap=1), np.zeros(3))
+    g.verify_closure(_c(1, submap=0), np.zeros(3))
+    g.verify_closure(_c(2, submap=1), np.zeros(3))
     assert g.constraints == []
-    g._verify(_c(3, submap=1), np.array([0.1, 0.0, 0.0]))
+    g.verify_closure(_c(3, submap=1), np.array([0.1, 0.0, 0.0]))
     assert sorted(c.node_id for c in g.constraints) == [2, 3]

@@ -24,10 +24,10 @@ def test_contradicting_odometry_step_is_gated() -> None:
     # The fourth step: odometry says forward while local SLAM backs up (fr079's sign error).
     steps = [0.1, 0.1, 0.1, -0.1, 0.1, 0.1]
     g = _graph(steps)
-    problem, _ = g._problem()
+    problem, _ = g.problem()
     assert g.odometry_constraints_gated == 1
     kept = _graph([0.1] * 6)
-    kept_problem, _ = kept._problem()
+    kept_problem, _ = kept.problem()
     assert kept.odometry_constraints_gated == 0
     # One edge fewer than with consistent odometry: only the contradicting one went.
     assert len(kept_problem.i) - len(problem.i) == 1
@@ -35,5 +35,5 @@ def test_contradicting_odometry_step_is_gated() -> None:
 
 def test_small_odometry_drift_is_kept() -> None:
     g = _graph([0.105, 0.095, 0.11, 0.1])
-    g._problem()
+    g.problem()
     assert g.odometry_constraints_gated == 0

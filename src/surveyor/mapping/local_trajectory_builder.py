@@ -279,7 +279,7 @@ class LocalTrajectoryBuilder:
         pose = matcher.match(grid, points, initial, prior_pose=prior).pose
         # Blind matching already pulls weakly: a second weak match would repeat it.
         if o.prior_check_weights is not None and not blind:
-            pose = self._check_prior(grid, points, pose, prior)
+            pose = self.check_prior(grid, points, pose, prior)
         return pose, score
 
     def _choose_hypothesis(
@@ -326,7 +326,7 @@ class LocalTrajectoryBuilder:
             return None
         return alt
 
-    def _check_prior(self, grid: ProbabilityGrid, pts: F64, pose: F64, prior: F64) -> F64:
+    def check_prior(self, grid: ProbabilityGrid, pts: F64, pose: F64, prior: F64) -> F64:
         """The pose again with a weak pull toward the prediction; taken when the scan fits
         clearly better there, i.e. when the prediction, not the geometry, held the match."""
         weak = self.matchers.weak_least_squares.match(grid, pts, pose, prior_pose=prior).pose

@@ -140,7 +140,7 @@ class PoseGraph:
         self._nodes_since_optimization = 0
         self.odometry_constraints_gated = 0  # in the latest problem built
         self._finished_checked: set[int] = set()
-        self._pending: dict[int, list[tuple[Constraint, F64]]] = {}
+        self.pending_closures: dict[int, list[tuple[Constraint, F64]]] = {}
         fc = options.constraint_builder.fast_correlative
         self._max_window = (fc.linear_search_window, fc.angular_search_window)
         self.distances = GraphDistances(
@@ -311,9 +311,11 @@ class PoseGraph:
         ):
             self.constraints.append(c)
             return
-        self._verify(c, se2.between(node.global_pose, se2.compose(entry.global_pose, m.relative)))
+        self.verify_closure(
+            c, se2.between(node.global_pose, se2.compose(entry.global_pose, m.relative))
+        )
 
-    def _verify(self, c: Constraint, correction: F64) -> None:
+    def verify_closure(self, c: Constraint, correction: F64) -> None:
         """Accept loop closures only in agreeing groups (ours, like SLAM Toolbox's chains).
 
         ``correction`` is how far the match says the node's estimate is off. A wrong match in a
@@ -322,7 +324,7 @@ class PoseGraph:
         ``loop_closure_min_agreeing`` of them agree within the tolerances.
         """
         o = self.options
-        pending = self._pending.setdefault(c.submap_id, [])
+        pending = self.pending_closures.setdefault(c.submap_id, [])
         agree = [
             k
             for k, (other, corr) in enumerate(pending)
@@ -337,7 +339,8 @@ class PoseGraph:
         pending.append((c, correction))
 
     # --- optimization -----------------------------------------------------------------------
-    def _problem(self) -> tuple[SpaProblem, int]:
+    def problem(self) -> tuple[SpaProblem, int]:
+        """The sparse problem of the whole graph as it stands, and its number of submaps."""
         g, gated = build_problem(self.submaps, self.nodes, self.constraints, self.options)
         if gated is not None:
             self.odometry_constraints_gated = gated
@@ -350,7 +353,7 @@ class PoseGraph:
         if not self.constraints:
             return
         t0 = time.perf_counter()
-        g, n_sub = self._problem()
+        g, n_sub = self.problem()
         solve(g, self.options.final_solver if final else self.options.solver)
         for k, s in enumerate(self.submaps):
             s.global_pose = g.poses[k].copy()
@@ -369,7 +372,7 @@ class PoseGraph:
         if not self.constraints:
             return
         t0 = time.perf_counter()
-        g, n_sub = self._problem()
+        g, n_sub = self.problem()
         worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="pose-graph-solve")
         future = worker.submit(_timed_solve, g, self.options.solver)
         worker.shutdown(wait=False)  # the thread ends with the solve
