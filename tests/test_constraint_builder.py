@@ -164,7 +164,9 @@ def test_any_pose_in_the_room_from_a_drifted_guess(
     truth = np.array([x, y, yaw])
     true_rel = se2.between(submap.local_pose, truth)
     guess = se2.compose(true_rel, [dx, dy, dyaw])
-    m = builder.match(0, submap, scan_points(truth, SEGMENTS), guess)
+    with np.errstate(over="ignore"):  # the ray caster, on beams parallel to a wall
+        pts = scan_points(truth, SEGMENTS)
+    m = builder.match(0, submap, pts, guess)
     assert m is not None and m.score >= builder.options.min_score
     dt, dth = _errors(true_rel, m.relative)
     assert dt < 0.02 and dth < 0.5, (dt, dth, m.score)

@@ -244,6 +244,18 @@ def test_global_is_map_to_odom_composed_with_odom(
     assert np.hypot(*(m2o[:2] - offset[:2])) < 0.05 and _angle(m2o[2] - offset[2]) < 0.01
 
 
+def test_map_to_odom_is_taken_at_the_odom_filters_time() -> None:
+    f = _fusion()
+    samples = _drive(60)
+    _run(f, samples, _every_second(MAP_FROM_ODOM))
+    assert f.global_ is not None
+    f.odom.predict(samples[-1].stamp + 0.5)  # the odom filter alone moved on 0.5 m
+    m2o = f.map_to_odom()
+    assert m2o is not None and f.global_.time == f.odom.time
+    assert np.hypot(*(m2o[:2] - MAP_FROM_ODOM[:2])) < 0.02
+    assert _angle(m2o[2] - MAP_FROM_ODOM[2]) < 0.005
+
+
 @pytest.mark.parametrize("kind", ["ekf", "ukf"])
 def test_both_filter_kinds_keep_the_odom_filter_continuous(kind: str) -> None:
     cfg = FusionConfig.model_validate({"filter": {"kind": kind}})

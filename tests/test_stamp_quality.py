@@ -51,6 +51,13 @@ def test_the_ratio_sets_what_is_short() -> None:
     assert burst_fraction(t, ratio=0.8) == pytest.approx(60 / 330)  # and the 0.07 s ones
 
 
+def test_a_gap_of_exactly_ratio_times_the_median_is_not_short() -> None:
+    # gaps of 1 s, and 10 gaps of 1 s split into 0.25 s + 0.75 s (exact in binary)
+    t = np.sort(np.concatenate([np.arange(101.0), np.arange(0.0, 100.0, 10.0) + 0.25]))
+    assert burst_fraction(t, ratio=0.25) == 0.0
+    assert burst_fraction(t, ratio=0.26) == pytest.approx(10 / 110)
+
+
 @pytest.mark.parametrize("stamps", [[], [5.0], [5.0, 5.001], [5.0, 5.0]])
 def test_fewer_than_three_stamps_say_nothing(stamps: list[float]) -> None:
     assert burst_fraction(stamps) == 0.0

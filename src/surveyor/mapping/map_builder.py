@@ -133,7 +133,9 @@ class MapBuilder:
         if self.gravity is not None:
             if not self._imu_mounted:  # mounted sensor: its rotation is looked up once
                 self._imu_mounted = True
-                self.gravity.mount = self.scans.rotation(msg.frame_id, msg.stamp)
+                mount = self.scans.rotation(msg.frame_id, msg.stamp)
+                if mount is not None:  # else the IMU's axes are taken as the tracking frame's
+                    self.gravity.mount = mount
             self.gravity.add(msg)
         if self.odometry is not None:
             if self.odometry.fusion is not None:
