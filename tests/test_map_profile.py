@@ -36,6 +36,7 @@ def test_steady_stamps_choose_no_profile_and_say_why(short_sim: Path, tmp_path: 
     assert report["profile"] is None and report["profile_keys"] == []
     assert report["profile_reasons"] and "bursts" in report["profile_reasons"][0]
     assert cfg["local_slam"]["without_odometry"]["late_scans"] is False
+    assert report["imu_topic"] == "/imu"  # fused with the odometry
 
 
 def test_a_forced_profile_sets_its_keys_except_the_users(short_sim: Path, tmp_path: Path) -> None:
@@ -53,6 +54,7 @@ def test_a_forced_profile_sets_its_keys_except_the_users(short_sim: Path, tmp_pa
     assert "local_slam.least_squares.translation_weight" not in report["profile_keys"]
     assert cfg["local_slam"]["without_odometry"]["late_scans"] is True
     assert cfg["input"]["odometry_constraints"] is False
+    assert report["imu_topic"] is None  # the profile's fuse_imu: false holds for the topics too
     assert cfg["local_slam"]["least_squares"]["translation_weight"] == 8.0
     assert cfg["local_slam"]["least_squares"]["rotation_weight"] == 10.0
 

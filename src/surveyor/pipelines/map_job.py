@@ -63,12 +63,18 @@ class MapTopics:
         return out
 
 
-def pick_topics(src: LogSource, cfg: MapConfig) -> MapTopics:
-    """The topics to map from, as the configuration asks or, by default, the first of each."""
-    c = cfg.input
-    scan = src.pick("LaserScan", c.scan_topic)
+def pick_scan_topic(src: LogSource, cfg: MapConfig) -> str:
+    """The LaserScan topic to map: the configured one, else the first."""
+    scan = src.pick("LaserScan", cfg.input.scan_topic)
     if scan is None:
         raise InputError(str(src.path), "no LaserScan topic to map")
+    return scan
+
+
+def pick_topics(src: LogSource, cfg: MapConfig, scan: str) -> MapTopics:
+    """The other topics to map from, as the configuration (with its profile) asks or, by
+    default, the first of each kind."""
+    c = cfg.input
     odom = src.pick("Odometry", c.odom_topic) if c.use_odometry else None
     wheels = False
     if odom is None and c.use_odometry and c.odom_topic is None:
@@ -96,10 +102,11 @@ def map_log(
     wall0 = time.perf_counter()
     products = Products(out_dir)
     with LogSource(path, echo=cfg.input.echo) as src:
-        topics = pick_topics(src, cfg)
-        stamps = ScanStampProperties(topics.scan, burst_fraction(src.stamps(topics.scan)))
+        scan = pick_scan_topic(src, cfg)
+        stamps = ScanStampProperties(scan, burst_fraction(src.stamps(scan)))
         choice = choose_map_profile(profile, stamps, cfg.input.burst_threshold)
-        cfg = with_profile(cfg, choice)
+        cfg = with_profile(cfg, choice)  # before the other topics: the profile may drop some
+        topics = pick_topics(src, cfg, scan)
         if on_profile is not None:
             on_profile(choice)
         products.config(cfg)  # as used, with the profile
