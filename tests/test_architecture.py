@@ -16,12 +16,22 @@ RANK = {
     "sensors": 2,
     "odometry": 3,
     "mapping": 4,
-    "eval": 5,
-    "viz": 5,
-    "pipelines": 6,
-    "cli": 7,
+    "localization": 5,
+    "navigation": 6,
+    "mapping3d": 4,
+    "eval": 7,
+    "viz": 7,
+    "pipelines": 8,
+    "cli": 9,
 }
-PURE = ("sensors", "odometry", "mapping")  # algorithms: they never open a log or a file
+PURE = (
+    "sensors",
+    "odometry",
+    "mapping",
+    "localization",
+    "navigation",
+    "mapping3d",
+)  # algorithms: they never open a log or a file
 MODULES = sorted(p for p in SRC.rglob("*.py") if len(p.relative_to(SRC).parts) > 1)
 
 

@@ -8,6 +8,7 @@ from surveyor.cli import (
     config_cmd,
     eval_cmd,
     info_cmd,
+    localize_cmd,
     map_cmd,
     odometry_cmd,
     plot_cmd,
@@ -27,6 +28,7 @@ info_cmd.register(app)
 sim_cmd.register(app)
 trajectory_cmd.register(app)
 map_cmd.register(app)
+localize_cmd.register(app)
 odometry_cmd.register(app)
 preprocess_cmd.register(app)
 plot_cmd.register(app)

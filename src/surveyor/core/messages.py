@@ -183,3 +183,48 @@ Message = (
     | TransformStamped
     | PoseStamped
 )
+
+
+# --- outputs of localization (written to logs, never produced by a log reader) ------------------
+
+
+@dataclass(frozen=True, slots=True)
+class OccupancyGridMessage:
+    """A map as ``nav_msgs/OccupancyGrid`` holds it.
+
+    ``data[iy * width + ix]`` is the cell whose lower-left corner is ``origin + (ix, iy) *
+    resolution`` (rotated by the origin yaw): row 0 is min y. Values are occupancy percent
+    0..100, -1 unknown.
+    """
+
+    stamp: float
+    frame_id: str
+    resolution: float  # m per cell
+    width: int
+    height: int
+    origin: tuple[float, float, float]  # x, y, yaw of cell (0, 0)'s corner
+    data: NDArray[np.int8]  # (height * width,)
+
+
+@dataclass(frozen=True, slots=True)
+class PoseArray:
+    """Planar poses in one frame (e.g. a particle filter's particles)."""
+
+    stamp: float
+    frame_id: str
+    poses: F64  # (N, 3) x y yaw
+
+
+@dataclass(frozen=True, slots=True)
+class PoseWithCovarianceStamped:
+    """A planar pose estimate with its uncertainty (AMCL's ``/amcl_pose``)."""
+
+    stamp: float
+    frame_id: str
+    pose: F64  # (3,) x y yaw
+    covariance: F64  # (3, 3) of x y yaw (m^2, m rad, rad^2)
+
+
+# Output-only types: kept out of ``Message`` (what readers yield) so its consumers need not
+# handle them.
+NavMessage = OccupancyGridMessage | PoseArray | PoseWithCovarianceStamped

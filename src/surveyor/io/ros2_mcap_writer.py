@@ -6,28 +6,35 @@ file without any surveyor code.
 
 Type mapping:
 
-=====================  =============================================================
-core message            ROS 2 message
-=====================  =============================================================
-``LaserScan``           ``sensor_msgs/msg/LaserScan``
-``Odometry``            ``nav_msgs/msg/Odometry`` (covariances zero: unknown)
-``Imu``                 ``sensor_msgs/msg/Imu`` (no orientation: ``orientation_covariance[0]
-                        = -1``, the ROS convention; a virtual IMU also gets
-                        ``angular_velocity_covariance[0] = -1``: no rates measured)
-``NavSatFix``           ``sensor_msgs/msg/NavSatFix`` (service GPS; covariance type
-                        DIAGONAL_KNOWN/KNOWN when a covariance is given, else UNKNOWN)
-``TransformStamped``    ``tf2_msgs/msg/TFMessage``; a list of them becomes one TFMessage
-``Twist``               ``geometry_msgs/msg/TwistStamped``
-``PoseStamped``         ``geometry_msgs/msg/PoseStamped``
-``PointCloud``          ``sensor_msgs/msg/PointCloud2`` (float32 x y z, then optional
-                        float32 ``intensity``, uint16 ``ring``, float32 ``time`` offset)
-``WheelState``          with ticks: ``sensor_msgs/msg/JointState``, ``name = [left_wheel,
-                        right_wheel]``, ``position`` = the encoder counts (as float64;
-                        counts, not radians), ``velocity``/``effort`` empty.
-                        without ticks: ``geometry_msgs/msg/Vector3Stamped`` with
-                        ``x`` = speed (m/s), ``y`` = steering angle (rad), ``z`` = 0;
-                        a missing value is written as NaN.
-=====================  =============================================================
+==============================  ===================================================================
+core message                    ROS 2 message
+==============================  ===================================================================
+``LaserScan``                   ``sensor_msgs/msg/LaserScan``
+``Odometry``                    ``nav_msgs/msg/Odometry`` (covariances zero: unknown)
+``Imu``                         ``sensor_msgs/msg/Imu`` (no orientation:
+                                ``orientation_covariance[0] = -1``, the ROS convention; a virtual
+                                IMU also gets ``angular_velocity_covariance[0] = -1``: no rates
+                                measured)
+``NavSatFix``                   ``sensor_msgs/msg/NavSatFix`` (service GPS; covariance type
+                                DIAGONAL_KNOWN/KNOWN when a covariance is given, else UNKNOWN)
+``TransformStamped``            ``tf2_msgs/msg/TFMessage``; a list of them becomes one TFMessage
+``Twist``                       ``geometry_msgs/msg/TwistStamped``
+``PoseStamped``                 ``geometry_msgs/msg/PoseStamped``
+``PointCloud``                  ``sensor_msgs/msg/PointCloud2`` (float32 x y z, then optional
+                                float32 ``intensity``, uint16 ``ring``, float32 ``time`` offset)
+``WheelState``                  with ticks: ``sensor_msgs/msg/JointState``, ``name =
+                                [left_wheel, right_wheel]``, ``position`` = the encoder counts
+                                (as float64; counts, not radians), ``velocity``/``effort`` empty.
+                                without ticks: ``geometry_msgs/msg/Vector3Stamped`` with
+                                ``x`` = speed (m/s), ``y`` = steering angle (rad), ``z`` = 0;
+                                a missing value is written as NaN.
+``OccupancyGridMessage``        ``nav_msgs/msg/OccupancyGrid`` (``info.map_load_time`` = the
+                                stamp; latched QoS, as map_server publishes ``/map``)
+``PoseArray``                   ``geometry_msgs/msg/PoseArray`` (planar: z = 0, yaw quaternions)
+``PoseWithCovarianceStamped``   ``geometry_msgs/msg/PoseWithCovarianceStamped``; the 3×3
+                                x/y/yaw covariance fills rows/columns 0, 1, 5 of the 6×6, the
+                                rest zero (z, roll, pitch are fixed in 2D, as AMCL writes it)
+==============================  ===================================================================
 
 Stamps: header stamps are the message's ``stamp``. The log time is the time the message was
 "recorded": by default the stamp, but callers that model sensor clock offsets pass the true
@@ -47,18 +54,24 @@ import numpy as np
 from mcap.writer import CompressionType, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from surveyor.core.arrays import F64
 from surveyor.core.messages import (
     Imu,
     LaserScan,
     Message,
+    NavMessage,
     NavSatFix,
+    OccupancyGridMessage,
     Odometry,
     PointCloud,
+    PoseArray,
     PoseStamped,
+    PoseWithCovarianceStamped,
     TransformStamped,
     Twist,
     WheelState,
 )
+from surveyor.io.map_files import OccupancyMap
 
 _TYPESTORE = get_typestore(Stores.ROS2_HUMBLE)
 
@@ -80,7 +93,10 @@ _QOS = """- history: 3
   avoid_ros_namespace_conventions: false
 """
 
-Writable = Message | Sequence[TransformStamped]
+Writable = Message | NavMessage | Sequence[TransformStamped]
+# Rows/columns of x, y and yaw in a ROS 6×6 pose covariance (x y z, rot x y z).
+POSE2D_COVARIANCE_INDICES = (0, 1, 5)
+_LATCHED_TYPES = frozenset({"nav_msgs/msg/OccupancyGrid"})
 
 
 def stamp_parts(stamp: float) -> tuple[int, int]:
@@ -124,6 +140,11 @@ class _Build:
     def pose(self, p: np.ndarray, q: np.ndarray) -> Any:
         point = self.Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
         return self.Pose(position=point, orientation=self.quat(q))
+
+    def pose2d(self, x: float, y: float, yaw: float) -> Any:
+        point = self.Point(x=float(x), y=float(y), z=0.0)
+        q = self.Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+        return self.Pose(position=point, orientation=q)
 
 
 _B = _Build()
@@ -285,6 +306,73 @@ def _point_cloud(m: PointCloud) -> Any:
     )
 
 
+def occupancy_grid_message(
+    grid_probabilities: F64,
+    resolution: float,
+    origin: tuple[float, float, float],
+    stamp: float,
+    frame_id: str = "map",
+) -> OccupancyGridMessage:
+    """The message of an ``(H, W)`` probability grid (row 0 = min y, NaN or negative unknown).
+
+    Probabilities become percent 0..100 (rounded, above 1 clipped) and unknown cells -1, by
+    :meth:`OccupancyMap.to_int8`, the conversion the rest of surveyor uses for ROS grids.
+    """
+    occ = OccupancyMap(np.asarray(grid_probabilities), resolution, origin)
+    return OccupancyGridMessage(
+        stamp=float(stamp),
+        frame_id=frame_id,
+        resolution=float(occ.resolution),
+        width=occ.width,
+        height=occ.height,
+        origin=occ.origin,
+        data=occ.to_int8().reshape(-1),
+    )
+
+
+def _occupancy_grid(m: OccupancyGridMessage) -> Any:
+    data = np.ascontiguousarray(m.data, dtype=np.int8).reshape(-1)
+    if data.size != m.width * m.height:
+        raise ValueError(f"grid data holds {data.size} cells, not {m.width}×{m.height}")
+    sec, nsec = stamp_parts(m.stamp)
+    info = _B.t["nav_msgs/msg/MapMetaData"](
+        map_load_time=_B.Time(sec=sec, nanosec=nsec),
+        resolution=float(m.resolution),
+        width=int(m.width),
+        height=int(m.height),
+        origin=_B.pose2d(*m.origin),
+    )
+    return _B.t["nav_msgs/msg/OccupancyGrid"](
+        header=_B.header(m.stamp, m.frame_id), info=info, data=data
+    )
+
+
+def _pose_array(m: PoseArray) -> Any:
+    p = np.asarray(m.poses, dtype=np.float64)
+    if p.size == 0:
+        p = p.reshape(0, 3)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"PoseArray poses must be (N, 3) x y yaw, got shape {p.shape}")
+    poses = [_B.pose2d(x, y, yaw) for x, y, yaw in p]
+    return _B.t["geometry_msgs/msg/PoseArray"](header=_B.header(m.stamp, m.frame_id), poses=poses)
+
+
+def _pose_with_covariance(m: PoseWithCovarianceStamped) -> Any:
+    pose = np.asarray(m.pose, dtype=np.float64).reshape(3)
+    cov3 = np.asarray(m.covariance, dtype=np.float64)
+    if cov3.shape != (3, 3):
+        raise ValueError(f"pose covariance must be (3, 3) of x y yaw, got shape {cov3.shape}")
+    cov = np.zeros((6, 6))
+    cov[np.ix_(POSE2D_COVARIANCE_INDICES, POSE2D_COVARIANCE_INDICES)] = cov3
+    t = _B.t
+    return t["geometry_msgs/msg/PoseWithCovarianceStamped"](
+        header=_B.header(m.stamp, m.frame_id),
+        pose=t["geometry_msgs/msg/PoseWithCovariance"](
+            pose=_B.pose2d(*pose), covariance=cov.reshape(36)
+        ),
+    )
+
+
 def to_ros2(message: Writable) -> tuple[str, Any]:
     """``(ROS 2 type name, rosbags message object)`` of a core message (or list of TFs)."""
     if isinstance(message, LaserScan):
@@ -303,6 +391,12 @@ def to_ros2(message: Writable) -> tuple[str, Any]:
         return "geometry_msgs/msg/PoseStamped", _pose(message)
     if isinstance(message, PointCloud):
         return "sensor_msgs/msg/PointCloud2", _point_cloud(message)
+    if isinstance(message, OccupancyGridMessage):
+        return "nav_msgs/msg/OccupancyGrid", _occupancy_grid(message)
+    if isinstance(message, PoseArray):
+        return "geometry_msgs/msg/PoseArray", _pose_array(message)
+    if isinstance(message, PoseWithCovarianceStamped):
+        return "geometry_msgs/msg/PoseWithCovarianceStamped", _pose_with_covariance(message)
     if isinstance(message, TransformStamped):
         message = [message]
     if isinstance(message, Sequence) and all(isinstance(m, TransformStamped) for m in message):
@@ -347,7 +441,10 @@ class Ros2McapWriter:
             text, _ = _TYPESTORE.generate_msgdef(typename, ros_version=2)
             schema = self._writer.register_schema(typename, "ros2msg", text.encode())
             self._schemas[typename] = schema
-        durability = 1 if topic == "/tf_static" else 2
+        # 1 transient local (latched), 2 volatile: late subscribers on playback still get
+        # the static transforms and the map
+        latched = topic == "/tf_static" or typename in _LATCHED_TYPES
+        durability = 1 if latched else 2
         qos = _QOS.format(durability=durability)
         cid = self._writer.register_channel(
             topic, "cdr", schema, metadata={"offered_qos_profiles": qos}

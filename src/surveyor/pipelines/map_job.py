@@ -19,7 +19,8 @@ from typing import Any
 from surveyor.core.errors import InputError
 from surveyor.core.messages import Imu, LaserScan, Message, Odometry, TransformStamped, WheelState
 from surveyor.core.trajectory import Trajectory
-from surveyor.mapping.map_builder import MapBuilder, MapInputs, MapResult, PhaseProgress
+from surveyor.mapping.local_slam_stream import MapInputs, PhaseProgress
+from surveyor.mapping.map_builder import MapBuilder, MapResult
 from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.scan_input import ScanFilter
 from surveyor.odometry.wheel_params import WheelParams
@@ -128,6 +129,7 @@ def map_log(
     # CARMEN's FLASER poses) measure; differs from trajectory.tum by the mounting offset.
     products.trajectory(result.scan_poses, "scan_poses.tum")
     products.occupancy(result.grid, png=cfg.output.write_png)
+    products.arrays(builder.state().to_arrays(), "state.npz")
     warnings = [f"{path}: {w}" for w in result.warnings]
     repairs = repair_summary(sensor_report)
     if repairs:

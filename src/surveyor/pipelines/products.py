@@ -15,6 +15,7 @@ from surveyor.core.config import dump_config
 from surveyor.core.errors import InputError
 from surveyor.core.trajectory import Trajectory
 from surveyor.io.map_files import OccupancyMap, write_map, write_png
+from surveyor.io.state_file import write_arrays
 from surveyor.io.tum import write_tum
 from surveyor.mapping.probability_grid import ProbabilityGrid
 
@@ -66,6 +67,11 @@ class Products:
             write_png(occ, self.path(f"{name}.png"), mode="scale")
             self._done(f"{name}.png")
         return self.path(f"{name}.yaml")
+
+    def arrays(self, arrays: dict[str, Any], name: str) -> Path:
+        """An array archive (the saved state), written atomically."""
+        write_arrays(self.path(name), arrays)
+        return self._done(name)
 
     def report(
         self, report: dict[str, Any], name: str = "report.json", newline: bool = False

@@ -122,6 +122,20 @@ class ClockConfig(_Section):
     offsets: ClockOffsets = Field(default_factory=ClockOffsets)
 
 
+class KidnapConfig(_Section):
+    """Teleport the robot once: the truth jumps, odometry, IMU and encoders do not notice."""
+
+    at: float = Field(..., gt=0, description="seconds of robot time")
+    to: tuple[float, float, float] | None = Field(
+        None,
+        description="new pose (x, y, yaw) near the route; default: the route point farthest "
+        "away among those a quarter to three quarters of a lap ahead",
+    )
+
+
+ObstacleBox = tuple[float, float, float, float, float]  # cx, cy, w, h, yaw
+
+
 class SimConfig(_Section):
     robot: RobotConfig = Field(default_factory=RobotConfig)
     lidar: LidarConfig = Field(default_factory=LidarConfig)
@@ -132,6 +146,15 @@ class SimConfig(_Section):
     duration: float | None = Field(
         None, gt=0, description="seconds of robot time; default: the world's route once"
     )
+    # obstacles the LiDAR sees but the world definition (hence a map of it) does not have
+    obstacles: list[ObstacleBox] = Field(
+        default_factory=list, description="boxes [cx, cy, w, h, yaw] (m, rad)"
+    )
+    random_obstacles: int = Field(
+        0, ge=0, description="boxes of 0.3-0.8 m side placed from the seed, >= 1 m off the route"
+    )
+    people: int = Field(0, ge=0, description="person-sized octagons (0.45 m) placed the same way")
+    kidnap: KidnapConfig | None = None
 
     @model_validator(mode="after")
     def _check(self) -> SimConfig:
@@ -140,4 +163,10 @@ class SimConfig(_Section):
         for a, b in self.gps.outages:
             if b < a:
                 raise ValueError(f"gps outage [{a}, {b}] ends before it starts")
+        for box in self.obstacles:
+            if box[2] <= 0 or box[3] <= 0:
+                raise ValueError(f"obstacle {list(box)}: width and height must be positive")
+        k = self.kidnap
+        if k is not None and self.duration is not None and k.at >= self.duration:
+            raise ValueError(f"kidnap.at {k.at} s is not before the end ({self.duration} s)")
         return self

@@ -86,7 +86,7 @@ def arc(pose: F64, ds: F64, dth: F64) -> F64:
 
 
 @njit(cache=True)
-def _point_at(px: F64, py: F64, ps: F64, s: float) -> tuple[float, float]:
+def path_point_at(px: F64, py: F64, ps: F64, s: float) -> tuple[float, float]:
     n = len(ps)
     if s <= 0.0:
         return px[0], py[0]
@@ -98,7 +98,9 @@ def _point_at(px: F64, py: F64, ps: F64, s: float) -> tuple[float, float]:
 
 
 @njit(cache=True)
-def _project(px: F64, py: F64, ps: F64, x: float, y: float, s_lo: float, s_hi: float) -> float:
+def project_on_path(
+    px: F64, py: F64, ps: F64, x: float, y: float, s_lo: float, s_hi: float
+) -> float:
     """Arc length of the path point nearest (x, y) among the parts within [s_lo, s_hi]."""
     best_d = np.inf
     best_s = s_lo
@@ -140,8 +142,10 @@ def _drive(
     dt: float,
     t_max: float,
     hold: bool,
-) -> tuple[F64, F64, F64, F64, F64]:
-    """Run the controller; returns poses (N, 3), v, w, steer, accel (N,)."""
+    state: F64,
+) -> tuple[F64, F64, F64, F64, F64, float]:
+    """Run the controller from ``state`` (v, w, steering, route progress s); returns poses
+    (N, 3), v, w, steer, accel (N,) and the final route progress."""
     speed, a_max, look, w_max, yaw_acc, wheelbase, d_max, d_rate, a_lat = params
     n_max = int(t_max / dt + 1e-6) + 1
     pose = np.zeros((n_max, 3))
@@ -150,10 +154,7 @@ def _drive(
     d_out = np.zeros(n_max)
     a_out = np.zeros(n_max)
     x, y, th = x0, y0, th0
-    v = 0.0
-    w = 0.0
-    delta = 0.0
-    s_prog = 0.0
+    v, w, delta, s_prog = state[0], state[1], state[2], state[3]
     s_end = ps[len(ps) - 1]
     k = 0
     while True:
@@ -165,10 +166,11 @@ def _drive(
             w_out[k] = w
             d_out[k] = delta
             break
-        s_prog = max(s_prog, _project(px, py, ps, x, y, s_prog - 0.2, s_prog + 2.0 * look + 0.5))
+        s_near = project_on_path(px, py, ps, x, y, s_prog - 0.2, s_prog + 2.0 * look + 0.5)
+        s_prog = max(s_prog, s_near)
         remaining = s_end - s_prog
         stopping = remaining < 0.05
-        tx, ty = _point_at(px, py, ps, min(s_prog + look, s_end))
+        tx, ty = path_point_at(px, py, ps, min(s_prog + look, s_end))
         c = math.cos(th)
         s = math.sin(th)
         ex = c * (tx - x) + s * (ty - y)
@@ -217,7 +219,26 @@ def _drive(
         th = math.atan2(math.sin(th + w * dt), math.cos(th + w * dt))
         k += 1
     n = k + 1
-    return pose[:n], v_out[:n], w_out[:n], d_out[:n], a_out[:n]
+    return pose[:n], v_out[:n], w_out[:n], d_out[:n], a_out[:n], s_prog
+
+
+@dataclass(slots=True)
+class DriveState:
+    """Where a drive ended: the controller's state, to continue from (e.g. after a teleport)."""
+
+    v: float = 0.0
+    w: float = 0.0
+    steer: float = 0.0
+    s: float = 0.0  # progress along the path (m)
+
+
+def motion_from(kind: str, dt: float, pose: F64, v: F64, w: F64, steer: F64, accel: F64) -> Motion:
+    """A Motion from per-step states, with its times, yaw accelerations and distances."""
+    n = len(v)
+    t = np.arange(n) * dt
+    yaw_accel = np.concatenate([[w[0] / dt], np.diff(w) / dt])
+    distance = np.concatenate([[0.0], np.cumsum(v[:-1] * dt)])
+    return Motion(kind, dt, t, pose, v, w, steer, accel, yaw_accel, distance)
 
 
 def drive(
@@ -225,10 +246,23 @@ def drive(
     start: F64,
     cfg: RobotConfig,
     duration: float | None = None,
+    state: DriveState | None = None,
 ) -> Motion:
     """Follow ``path`` from pose ``start``; for ``duration`` s, else until the path end."""
+    return drive_from(path, start, cfg, duration, state)[0]
+
+
+def drive_from(
+    path: Path,
+    start: F64,
+    cfg: RobotConfig,
+    duration: float | None = None,
+    state: DriveState | None = None,
+) -> tuple[Motion, DriveState]:
+    """:func:`drive` from a controller ``state`` (default: at rest, at the path start);
+    also returns the state it ended in."""
     kind = DIFF_DRIVE if cfg.kind == "diff_drive" else ACKERMANN
-    dt = 1.0 / cfg.rate
+    st = state or DriveState()
     params = np.array(
         [
             cfg.speed,
@@ -245,7 +279,7 @@ def drive(
     hold = duration is not None
     # without a duration, a generous bound: the path at a tenth of the speed
     t_max = duration if duration is not None else 60.0 + 10.0 * path.length / cfg.speed
-    pose, v, w, steer, accel = _drive(
+    pose, v, w, steer, accel, s_end = _drive(
         np.ascontiguousarray(path.points[:, 0]),
         np.ascontiguousarray(path.points[:, 1]),
         path.s,
@@ -254,12 +288,10 @@ def drive(
         float(start[2]),
         kind,
         params,
-        dt,
+        1.0 / cfg.rate,
         float(t_max),
         hold,
+        np.array([st.v, st.w, st.steer, st.s], dtype=np.float64),
     )
-    n = len(v)
-    t = np.arange(n) * dt
-    yaw_accel = np.concatenate([[w[0] / dt], np.diff(w) / dt])
-    distance = np.concatenate([[0.0], np.cumsum(v[:-1] * dt)])
-    return Motion(cfg.kind, dt, t, pose, v, w, steer, accel, yaw_accel, distance)
+    motion = motion_from(cfg.kind, 1.0 / cfg.rate, pose, v, w, steer, accel)
+    return motion, DriveState(float(v[-1]), float(w[-1]), float(steer[-1]), float(s_end))

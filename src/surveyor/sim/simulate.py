@@ -12,7 +12,11 @@ speed + steering (Ackermann), ``/imu`` Imu, ``/gps/fix`` NavSatFix (when enabled
 ``/tf_static`` base_link → laser, imu (and gps) once at the start.
 
 Random numbers: one independent stream per sensor, spawned from ``seed``, so switching one
-sensor on or off does not change the others' noise.
+sensor on or off does not change the others' noise; one more places the random obstacles.
+
+Unmapped obstacles (``obstacles``, ``random_obstacles``, ``people``) are seen by the LiDAR only;
+the world, hence a map of a plain run, does not have them. A kidnap (``kidnap``) teleports the
+robot once: see :mod:`surveyor.sim.kidnap`.
 """
 
 from __future__ import annotations
@@ -38,9 +42,12 @@ from surveyor.core.messages import (
 )
 from surveyor.core.trajectory import Trajectory
 from surveyor.sim.config import SimConfig
+from surveyor.sim.geometry import min_distance_to_segments
 from surveyor.sim.gps import gps_fixes
 from surveyor.sim.imu import imu_samples
+from surveyor.sim.kidnap import KidnapEvent, drive_kidnapped
 from surveyor.sim.lidar import beam_angles, scan_ranges
+from surveyor.sim.obstacles import ObstaclePlacement, place_obstacles
 from surveyor.sim.robots import Motion, drive
 from surveyor.sim.route import route_path
 from surveyor.sim.wheels import WheelMeasurements, measure_wheels, ticks_at
@@ -70,6 +77,10 @@ class SimResult:
     path_length: float = 0.0
     min_wall_clearance: float = float("inf")
     warnings: list[str] = field(default_factory=list)
+    obstacles: ObstaclePlacement | None = None  # the unmapped obstacles the LiDAR saw
+    min_obstacle_clearance: float = float("inf")
+    kidnap: KidnapEvent | None = None
+    car_route: bool = False  # driven on the world's car route (Ackermann)
 
 
 def _rates_times(duration: float, rate: float) -> F64:
@@ -94,7 +105,7 @@ def _static_tfs(cfg: SimConfig, stamp: float) -> list[TransformStamped]:
 
 
 def _lidar_events(
-    motion: Motion, world: World, cfg: SimConfig, rng: np.random.Generator, times: F64
+    motion: Motion, segments: F64, cfg: SimConfig, rng: np.random.Generator, times: F64
 ) -> Iterator[Event]:
     lc = cfg.lidar
     t0 = cfg.clock.start_time
@@ -103,7 +114,7 @@ def _lidar_events(
     time_inc = scan_time / lc.beams if lc.motion_distortion else 0.0
     for i in range(0, len(times), SCANS_PER_BATCH):
         batch = times[i : i + SCANS_PER_BATCH]
-        ranges = scan_ranges(motion, world.segments, lc, batch, rng)
+        ranges = scan_ranges(motion, segments, lc, batch, rng)
         for t, r in zip(batch, ranges, strict=True):
             scan = LaserScan(
                 stamp=t0 + t + cfg.clock.offsets.lidar,
@@ -191,39 +202,40 @@ def _gps_events(
             yield t0 + t, 5, gc.topic, fix
 
 
-def _wall_clearance(world: World, xy: F64) -> float:
-    """Smallest distance from the driven positions to any wall (a collision check)."""
-    a = world.segments[:, :2]
-    ab = world.segments[:, 2:] - a
-    best = np.inf
-    for i in range(0, len(xy), 2000):  # bounded memory: (2000, M) distances at a time
-        p = xy[i : i + 2000, None, :]
-        u = np.clip(((p - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0.0, 1.0)
-        d = np.linalg.norm(a + u[..., None] * ab - p, axis=-1)
-        best = min(best, float(d.min()))
-    return best
-
-
-def simulate(
-    world: World, config: SimConfig | None = None, seed: int = 0, sink: MessageSink | None = None
-) -> SimResult:
-    """Drive ``world``'s route, stream every message to ``sink`` in time order, return truth."""
-    cfg = config or SimConfig()
-    rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)]
-    rng_lidar, rng_wheels, rng_imu, rng_gps = rngs
-    path = route_path(
-        world,
-        None if cfg.duration is None else cfg.duration * cfg.robot.speed + world.route_length(),
+def _drive(world: World, cfg: SimConfig) -> tuple[Motion, KidnapEvent | None]:
+    """The true motion along ``world``'s route (the one this robot drives), kidnap included."""
+    lap = world.route_length()
+    extra = lap if cfg.kidnap is None else 1.5 * lap  # a kidnap may skip half a lap ahead
+    length = None if cfg.duration is None else cfg.duration * cfg.robot.speed + extra
+    path = route_path(world, length)
+    if cfg.kidnap is None:
+        return drive(path, world.start_pose, cfg.robot, cfg.duration), None
+    return drive_kidnapped(
+        path, world.start_pose, cfg.robot, cfg.duration, cfg.kidnap, lap, world.closed
     )
-    motion = drive(path, world.start_pose, cfg.robot, cfg.duration)
-    duration = motion.duration
-    t0 = cfg.clock.start_time
 
-    scan_times = _rates_times(duration, cfg.lidar.rate) if cfg.lidar.enabled else np.zeros(0)
+
+def _scan_times(cfg: SimConfig, duration: float) -> F64:
+    if not cfg.lidar.enabled:
+        return np.zeros(0)
+    times = _rates_times(duration, cfg.lidar.rate)
     if cfg.lidar.motion_distortion:  # a rotating scan must end before the motion does
         last_beam = (cfg.lidar.beams - 1) / (cfg.lidar.beams * cfg.lidar.rate)
-        scan_times = scan_times[scan_times + last_beam <= duration + 1e-9]
-    meas = measure_wheels(motion, cfg.robot, cfg.odometry, rng_wheels)
+        times = times[times + last_beam <= duration + 1e-9]
+    return times
+
+
+def _streams(
+    cfg: SimConfig,
+    motion: Motion,
+    meas: WheelMeasurements,
+    segments: F64,
+    scan_times: F64,
+    rngs: Sequence[np.random.Generator],
+) -> list[Iterator[Event]]:
+    rng_lidar, _, rng_imu, rng_gps = rngs
+    duration = motion.duration
+    t0 = cfg.clock.start_time
     streams: list[Iterator[Event]] = [iter([(t0, 0, "/tf_static", _static_tfs(cfg, t0))])]
     if cfg.odometry.enabled:
         streams.append(_odometry_events(cfg, meas))
@@ -234,8 +246,51 @@ def simulate(
     if cfg.gps.enabled:
         streams.append(_gps_events(motion, cfg, rng_gps, duration))
     if cfg.lidar.enabled:
-        streams.append(_lidar_events(motion, world, cfg, rng_lidar, scan_times))
+        streams.append(_lidar_events(motion, segments, cfg, rng_lidar, scan_times))
+    return streams
 
+
+def _warnings(
+    world: World,
+    cfg: SimConfig,
+    duration: float,
+    clearances: tuple[float, float],
+    placement: ObstaclePlacement,
+) -> list[str]:
+    walls, obstacles = clearances
+    out = []
+    if walls < 0.25:
+        out.append(
+            f"the {cfg.robot.kind} robot came within {walls:.2f} m of a wall "
+            f"(it cannot follow the {world.name} route closely; its ground truth still holds)"
+        )
+    if obstacles < 0.25:
+        out.append(f"the robot came within {obstacles:.2f} m of an unmapped obstacle")
+    for key, n in placement.missing().items():
+        out.append(f"{n} of {placement.requested[key]} {key} found no free place: skipped")
+    if cfg.duration is not None and duration + 1e-9 < cfg.duration:
+        out.append(f"stopped at {duration:.1f} s of the requested {cfg.duration:.1f} s")
+    return out
+
+
+def simulate(
+    world: World, config: SimConfig | None = None, seed: int = 0, sink: MessageSink | None = None
+) -> SimResult:
+    """Drive ``world``'s route, stream every message to ``sink`` in time order, return truth."""
+    cfg = config or SimConfig()
+    # spawned children depend on their index only: the sensor streams are those of 4 children
+    rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)]
+    driven = world.for_robot(cfg.robot.kind)
+    motion, kidnap = _drive(driven, cfg)
+    keep_clear = None if cfg.kidnap is None or cfg.kidnap.to is None else cfg.kidnap.to[:2]
+    placement = place_obstacles(driven, cfg, rngs[4], keep_clear)
+    segments = np.vstack([world.segments, placement.segments()])
+    duration = motion.duration
+    t0 = cfg.clock.start_time
+
+    scan_times = _scan_times(cfg, duration)
+    meas = measure_wheels(motion, cfg.robot, cfg.odometry, rngs[1])
+    streams = _streams(cfg, motion, meas, segments, scan_times, rngs[:4])
     counts: Counter[str] = Counter()
     for log_time, _, topic, msg in heapq.merge(*streams, key=lambda e: (e[0], e[1])):
         counts[topic] += 1
@@ -246,15 +301,11 @@ def simulate(
     gt_times = scan_times if cfg.lidar.enabled else motion.t
     scan_truth = Trajectory.from_se2(t0 + gt_times, motion.pose_at(gt_times))
     odometry = Trajectory.from_se2(t0 + meas.times, meas.odom)
-    clearance = _wall_clearance(world, motion.pose[:, :2])
-    warnings = []
-    if clearance < 0.25:
-        warnings.append(
-            f"the {cfg.robot.kind} robot came within {clearance:.2f} m of a wall "
-            f"(it cannot follow the {world.name} route closely; its ground truth still holds)"
-        )
-    if cfg.duration is not None and duration + 1e-9 < cfg.duration:
-        warnings.append(f"stopped at {duration:.1f} s of the requested {cfg.duration:.1f} s")
+    clearance = float(min_distance_to_segments(motion.pose[:, :2], world.segments).min())
+    obstacle_clearance = float(
+        min_distance_to_segments(motion.pose[:, :2], placement.segments()).min()
+    )
+    clearances = (clearance, obstacle_clearance)
     return SimResult(
         world=world.name,
         seed=seed,
@@ -267,7 +318,11 @@ def simulate(
         duration=duration,
         path_length=float(motion.distance[-1]),
         min_wall_clearance=clearance,
-        warnings=warnings,
+        warnings=_warnings(world, cfg, duration, clearances, placement),
+        obstacles=placement,
+        min_obstacle_clearance=obstacle_clearance,
+        kidnap=kidnap,
+        car_route=driven is not world,
     )
 
 

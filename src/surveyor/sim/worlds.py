@@ -5,7 +5,9 @@ pillars) and a route for the robot. Routes are closed (they end where they start
 longer than one lap keeps revisiting the same places, which is what loop closure needs.
 
 - ``office``: a 30 × 20 m floor, six rooms off a corridor, doors between rooms, furniture.
-  Rich, asymmetric geometry, so scan matching has something to hold on to.
+  Rich, asymmetric geometry, so scan matching has something to hold on to. Its route turns on
+  the spot; an Ackermann robot drives its car route instead (through the corridor and the
+  three lower rooms, no turn tighter than 2.2 m radius).
 - ``corridor``: a 60 × 3 m corridor with bare walls: the degenerate case where scan matching
   cannot observe motion along the corridor axis.
 - ``loop``: a 50 × 50 m yard around a 16 × 16 m block, with scattered posts; the route circles
@@ -15,7 +17,7 @@ longer than one lap keeps revisiting the same places, which is what loop closure
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -32,10 +34,15 @@ class World:
     laps: float = 1.0  # how much of the route a default run drives
     description: str = ""
     bounds: tuple[float, float, float, float] = field(default=(0.0, 0.0, 0.0, 0.0))
+    # a route for robots with a turning radius (Ackermann), closed, and how much of it to drive
+    car_route: F64 | None = None
+    car_laps: float = 1.0
 
     def __post_init__(self) -> None:
         self.segments = np.ascontiguousarray(self.segments, dtype=np.float64).reshape(-1, 4)
         self.route = np.ascontiguousarray(self.route, dtype=np.float64).reshape(-1, 2)
+        if self.car_route is not None:
+            self.car_route = np.ascontiguousarray(self.car_route, dtype=np.float64).reshape(-1, 2)
         if len(self.route) < 2:
             raise ValueError(f"world {self.name!r}: a route needs at least two waypoints")
         if self.bounds == (0.0, 0.0, 0.0, 0.0):
@@ -48,6 +55,12 @@ class World:
         """The first waypoint, facing the second one."""
         d = self.route[1] - self.route[0]
         return np.array([self.route[0, 0], self.route[0, 1], float(np.arctan2(d[1], d[0]))])
+
+    def for_robot(self, kind: str) -> World:
+        """The world as ``kind`` drives it: an Ackermann robot gets the car route, if any."""
+        if kind != "ackermann" or self.car_route is None:
+            return self
+        return replace(self, route=self.car_route, closed=True, laps=self.car_laps, car_route=None)
 
     def route_length(self) -> float:
         pts = np.vstack([self.route, self.route[:1]]) if self.closed else self.route
@@ -99,6 +112,34 @@ def rounded_rectangle(
         for a in np.linspace(a0, a0 + np.pi / 2, per_corner):
             pts.append((float(cx + r * np.cos(a)), float(cy + r * np.sin(a))))
     return pts
+
+
+def filleted(corners: Sequence[tuple[float, float]], radius: float, step: float = 0.2) -> F64:
+    """A closed route through ``corners`` with each corner rounded to a ``radius`` arc.
+
+    Radii shrink where two corners are too close for both arcs. Collinear corners stay points
+    (start a route on a straight leg that way)."""
+    p = np.asarray(corners, dtype=np.float64)
+    n = len(p)
+    out: list[F64] = []
+    for i in range(n):
+        a, c, b = p[i - 1], p[i], p[(i + 1) % n]
+        u1 = (c - a) / np.linalg.norm(c - a)
+        u2 = (b - c) / np.linalg.norm(b - c)
+        turn = float(np.arctan2(u1[0] * u2[1] - u1[1] * u2[0], u1 @ u2))
+        if abs(turn) < 1e-6:
+            out.append(c[None])
+            continue
+        half_leg = 0.5 * min(np.linalg.norm(c - a), np.linalg.norm(b - c))
+        r = min(radius, half_leg / np.tan(abs(turn) / 2))
+        t1 = c - u1 * r * np.tan(abs(turn) / 2)
+        left = np.array([-u1[1], u1[0]]) * np.sign(turn)
+        centre = t1 + left * r
+        a0 = np.arctan2(t1[1] - centre[1], t1[0] - centre[0])
+        k = max(2, int(np.ceil(abs(turn) * r / step)) + 1)
+        ang = a0 + np.linspace(0.0, turn, k)
+        out.append(centre + r * np.column_stack([np.cos(ang), np.sin(ang)]))
+    return np.vstack(out)
 
 
 # --- the worlds -------------------------------------------------------------------------------
@@ -166,6 +207,10 @@ def _office() -> World:
         (6.0, 12.5),
         (6.0, 10.0),
     ]
+    # clockwise: corridor east, down through B3's wide door, west through B3, B2 and B1 (the
+    # doors in the dividers), up through B1's door into the corridor again
+    car = [(10.0, 10.1), (24.7, 10.1), (24.7, 3.0), (19.5, 3.0), (14.0, 4.5), (4.0, 4.5)]
+    car += [(4.0, 10.1)]
     return World(
         "office",
         np.array(s),
@@ -173,6 +218,8 @@ def _office() -> World:
         closed=True,
         laps=1.4,
         description="30 x 20 m office: rooms, doors, corridor, furniture",
+        car_route=filleted(car, radius=2.2),
+        car_laps=2.0,
     )
 
 

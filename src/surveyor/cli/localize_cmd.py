@@ -1,0 +1,74 @@
+"""``surveyor localize MAP LOG -o DIR``: the robot's poses in a known map."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from surveyor.cli.common import cli_errors, job_progress, log_input, rtf_progress, say
+from surveyor.core.config import load_config
+from surveyor.core.errors import ConfigError
+from surveyor.localization.amcl_options import AmclOptions
+from surveyor.pipelines.localize_job import LocalizationInput, localize_log
+
+
+def parse_pose(text: str) -> np.ndarray:
+    """``x,y,yaw`` (m, m, rad) as a pose."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise ConfigError(f"--initial-pose {text!r}: expected x,y,yaw (numbers)") from None
+    if len(values) != 3 or not np.all(np.isfinite(values)):
+        raise ConfigError(f"--initial-pose {text!r}: expected x,y,yaw (three finite numbers)")
+    return np.array(values)
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("localize")
+    def localize_cmd(
+        map_path: Annotated[
+            Path, typer.Argument(metavar="MAP", help="map.yaml or a `surveyor map` output folder.")
+        ],
+        log: Annotated[Path, typer.Argument(help="ROS 1/2 bag, MCAP, CARMEN log or sim output.")],
+        out: Annotated[Path, typer.Option("-o", "--out", help="Output folder.")],
+        initial_pose: Annotated[
+            str | None, typer.Option(help="Known start pose x,y,yaw (m, m, rad) in the map frame.")
+        ] = None,
+        global_: Annotated[
+            bool, typer.Option("--global", help="Global localization: no initial pose.")
+        ] = False,
+        method: Annotated[str, typer.Option(help="amcl or frozen (the saved SLAM map).")] = "amcl",
+        set_: Annotated[
+            list[str] | None,
+            typer.Option("--set", help="AMCL option key=value (repeat for several)."),
+        ] = None,
+        quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
+    ) -> None:
+        """Localize the robot of LOG in MAP: trajectory.tum, fused.tum, report.json,
+        localization.png and run.mcap in the output folder."""
+        with cli_errors():
+            if method not in ("amcl", "frozen"):
+                raise ConfigError(f"--method {method!r}: amcl or frozen")
+            if (initial_pose is None) == (not global_):
+                raise ConfigError("give either --initial-pose x,y,yaw or --global")
+            request = LocalizationInput(
+                map_path,
+                log_input(log),
+                method,  # type: ignore[arg-type]
+                None if initial_pose is None else parse_pose(initial_pose),
+                global_,
+                load_config(AmclOptions, None, list(set_ or [])),
+            )
+            with job_progress("localizing", "scans", quiet) as bar:
+                task = bar.add_task("reading the log", total=None, rtf="")
+                progress = rtf_progress(bar, task, digits=1, every=25, description=method)
+                result = localize_log(request, out, progress)
+            r = result.report
+            say(
+                f"{r['scans_localized']} of {r['scans_read']} scans localized ({method}); "
+                f"{r['wall_seconds']:.1f} s wall, {r['real_time_factor']:.1f}x real time"
+            )
+            say(f"trajectory: {out / 'trajectory.tum'}; report: {out / 'report.json'}")

@@ -1,0 +1,206 @@
+"""Localization in a frozen SLAM map (seed 000, Cartographer's pure localization), without jumps.
+
+Local SLAM runs as in mapping, in its own local frame, so consecutive poses stay as smooth as
+local SLAM makes them. Each scan that local SLAM inserts (a node) is also matched against the
+frozen submaps of the saved map near its estimated pose — branch and bound in a window, then
+least squares, as loop closures are found — and each match is a constraint: where the node sits
+in the map. The map ← local correction is fitted to the constraints of the last few nodes, and
+the correction the output uses moves toward that fit by at most a step per scan: when local
+SLAM drifts or a match corrects it, the trajectory bends, it does not jump (Cartographer's pure
+localization jumps on each optimization: cartographer#1624, #1664).
+
+Without an initial pose (global localization) the first nodes are searched over every frozen
+submap, at any heading; the first match above ``global_min_score`` sets the correction, and the
+scans before it get their poses from it too.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from surveyor.core import se2
+from surveyor.core.arrays import F64
+from surveyor.mapping.local_slam_stream import LocalSlamStream, MapInputs, ScanProgress
+from surveyor.mapping.local_trajectory_builder import LocalResult
+from surveyor.mapping.map_config import MapConfig
+from surveyor.mapping.map_state import FrozenSubmap, MapState
+from surveyor.mapping.pose_graph.constraint_builder import (
+    ConstraintBuilder,
+    ConstraintBuilderOptions,
+)
+
+
+class FrozenMapOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    # Half-widths of the search around a node's estimated pose in a frozen submap (m, rad).
+    linear_search_window: float = Field(1.0, gt=0.0)
+    angular_search_window: float = Field(math.radians(20.0), gt=0.0, le=math.pi)
+    # A windowed match is a constraint when it scores at least this (mean probability).
+    min_score: float = Field(0.55, ge=0.0, le=1.0)
+    # Global localization: a whole-submap match must score at least this.
+    global_min_score: float = Field(0.6, ge=0.0, le=1.0)
+    # Frozen submaps matched per node, nearest first, within max_distance (m) of the node.
+    submaps_per_node: int = Field(2, ge=1)
+    max_distance: float = Field(15.0, gt=0.0)
+    # Constraints of the last this many nodes fit the map ← local correction.
+    window_nodes: int = Field(20, ge=1)
+    # The output's correction moves toward the fit by at most this much per scan (m, rad).
+    max_step_translation: float = Field(0.02, gt=0.0)
+    max_step_rotation: float = Field(math.radians(0.5), gt=0.0)
+
+
+class FrozenMapLocalizer(LocalSlamStream):
+    def __init__(
+        self,
+        config: MapConfig,
+        inputs: MapInputs,
+        state: MapState,
+        options: FrozenMapOptions | None = None,
+        initial_pose: F64 | None = None,
+        progress: ScanProgress | None = None,
+    ) -> None:
+        super().__init__(config, inputs, progress)
+        self.options = o = options or FrozenMapOptions()
+        self.frozen: list[FrozenSubmap] = state.submaps
+        cb = config.pose_graph.constraint_builder
+        fc = cb.fast_correlative.model_copy(update={"global_min_score": o.global_min_score})
+        self.matcher = ConstraintBuilder(
+            ConstraintBuilderOptions(
+                min_score=o.min_score, fast_correlative=fc, least_squares=cb.least_squares
+            )
+        )
+        # Each frozen submap's grid coordinates (its local SLAM frame) in the map frame.
+        self._grid_to_map = [
+            se2.compose(s.global_pose, se2.inverse(s.local_pose)) for s in self.frozen
+        ]
+        self._centres = np.array([_grid_centre(s) for s in self.frozen]).reshape(-1, 2)
+        self.correction: F64 | None = (
+            None if initial_pose is None else np.asarray(initial_pose, float)
+        )
+        self.target: F64 | None = None if self.correction is None else self.correction.copy()
+        self._window: deque[tuple[F64, F64]] = deque(maxlen=o.window_nodes)
+        self.scan_corrections: list[F64 | None] = []  # per scan, None before the first fix
+        self.constraints = 0
+        self.searches = 0
+        self.fixed_at: float | None = None if initial_pose is None else float("-inf")
+
+    def on_local_result(self, res: LocalResult) -> None:
+        if res.inserted_into and len(res.matched_points):
+            if self.correction is None:
+                self._global_search(res)
+            else:
+                self._constrain(res)
+        if self.correction is not None and self.target is not None:
+            self.correction = _step_toward(
+                self.correction,
+                self.target,
+                self.options.max_step_translation,
+                self.options.max_step_rotation,
+            )
+        self.scan_corrections.append(None if self.correction is None else self.correction.copy())
+
+    def _constrain(self, res: LocalResult) -> None:
+        assert self.correction is not None
+        guess = se2.compose(self.correction, res.local_pose)
+        o = self.options
+        near = np.argsort(np.hypot(*(self._centres - guess[:2]).T))[: o.submaps_per_node]
+        for k in near:
+            if np.hypot(*(self._centres[k] - guess[:2])) > o.max_distance:
+                continue
+            found = self._match_frozen(int(k), res.matched_points, guess)
+            if found is not None:
+                self.constraints += 1
+                self._window.append((res.local_pose.copy(), found[0]))
+        if self._window:
+            self.target = fit_correction(self._window)
+
+    def _match_frozen(self, k: int, points: F64, guess: F64 | None) -> tuple[F64, float] | None:
+        """The node's map pose and the match score against frozen submap ``k`` (None: no
+        match); without a guess, anywhere on the submap at any heading."""
+        s = self.frozen[k]
+        self.searches += 1
+        if guess is None:
+            m = self.matcher.match(k, s, points, np.zeros(3), full=True)
+        else:
+            to_grid = se2.inverse(self._grid_to_map[k])
+            relative_guess = se2.between(s.local_pose, se2.compose(to_grid, guess))
+            o = self.options
+            window = (o.linear_search_window, o.angular_search_window)
+            m = self.matcher.match(k, s, points, relative_guess, window=window)
+        if m is None:
+            return None
+        return se2.compose(s.global_pose, m.relative), m.score
+
+    def _global_search(self, res: LocalResult) -> None:
+        best: tuple[float, F64] | None = None
+        for k in range(len(self.frozen)):
+            found = self._match_frozen(k, res.matched_points, None)
+            if found is not None and (best is None or found[1] > best[0]):
+                best = (found[1], found[0])
+        if best is None:
+            return
+        self.correction = se2.compose(best[1], se2.inverse(res.local_pose))
+        self.target = self.correction.copy()
+        self._window.append((res.local_pose.copy(), best[1]))
+        self.constraints += 1
+        self.fixed_at = res.stamp
+
+    def poses(self) -> tuple[F64, F64]:
+        """Every scan's map pose, and a mask of the scans localized (all after a fix: the scans
+        before the first fix take its correction)."""
+        local = np.asarray(self.scan_local).reshape(-1, 3)
+        first = next((c for c in self.scan_corrections if c is not None), None)
+        if first is None:
+            return np.full_like(local, np.nan), np.zeros(len(local), bool)
+        corr = np.array([first if c is None else c for c in self.scan_corrections])
+        return se2.compose(corr, local), np.ones(len(local), bool)
+
+    def stats(self) -> dict[str, object]:
+        out = self.input_stats()
+        out.update(
+            {
+                "frozen_submaps": len(self.frozen),
+                "frozen_searches": self.searches,
+                "frozen_constraints": self.constraints,
+                "fixed_at": self.fixed_at,
+            }
+        )
+        return out
+
+
+def fit_correction(pairs: deque[tuple[F64, F64]] | list[tuple[F64, F64]]) -> F64:
+    """The map ← local transform C that best maps each local pose onto its measured map pose:
+    its rotation the circular mean of the measured minus local headings, its translation the
+    least-squares one for that rotation."""
+    local = np.array([p[0] for p in pairs])
+    mapped = np.array([p[1] for p in pairs])
+    dth = np.arctan2(np.sin(mapped[:, 2] - local[:, 2]), np.cos(mapped[:, 2] - local[:, 2]))
+    th = math.atan2(float(np.mean(np.sin(dth))), float(np.mean(np.cos(dth))))
+    c, s = math.cos(th), math.sin(th)
+    rotated = np.column_stack(
+        [c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1]]
+    )
+    t = np.mean(mapped[:, :2] - rotated, axis=0)
+    return np.array([t[0], t[1], th])
+
+
+def _step_toward(current: F64, target: F64, max_t: float, max_r: float) -> F64:
+    d = target[:2] - current[:2]
+    n = float(np.hypot(d[0], d[1]))
+    xy = current[:2] + (d if n <= max_t else d * (max_t / n))
+    dr = math.remainder(float(target[2] - current[2]), 2 * math.pi)
+    th = current[2] + max(-max_r, min(max_r, dr))
+    return np.array([xy[0], xy[1], math.remainder(th, 2 * math.pi)])
+
+
+def _grid_centre(s: FrozenSubmap) -> F64:
+    """The centre of the submap's observed cells, in the map frame."""
+    g = s.grid
+    h, w = g.values.shape
+    centre_grid = g.origin + 0.5 * g.resolution * np.array([w, h])
+    to_map = se2.compose(s.global_pose, se2.inverse(s.local_pose))
+    return se2.transform_points(to_map, centre_grid[None, :])[0]

@@ -1,0 +1,228 @@
+"""Local SLAM over a stream of sensor messages: the input side every 2D job shares.
+
+Feed it scans, odometry, IMU and transforms in stamp order (``add_scan``, ``add_odometry``,
+``add_imu``, ``add_transform``), then ``drain()`` at the end of the log. Scans wait (up to
+``input.odometry_wait_seconds`` of log time) for odometry covering their stamp, so the
+prediction interpolates odometry rather than extrapolating it; then each goes through the scan
+input (filters, mount, range data) into
+:class:`~surveyor.mapping.local_trajectory_builder.LocalTrajectoryBuilder`. What happens to
+each local result is the subclass's: the map builder adds nodes to its pose graph
+(:mod:`surveyor.mapping.map_builder`); localization matches them against a frozen map.
+No I/O here.
+"""
+
+from __future__ import annotations
+
+from collections import Counter, deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from surveyor.core.arrays import F64
+from surveyor.core.messages import Imu, LaserScan, Odometry, TransformStamped, WheelState
+from surveyor.mapping.gravity_alignment import GravityEstimator
+from surveyor.mapping.local_trajectory_builder import LocalResult, LocalTrajectoryBuilder
+from surveyor.mapping.map_config import MapConfig
+from surveyor.mapping.odometry_input import OdometryInput
+from surveyor.mapping.odometry_lag import OdometryLagTracker
+from surveyor.mapping.scan_input import ScanFilter, ScanInput
+from surveyor.odometry.pose_extrapolator import PoseExtrapolator
+from surveyor.odometry.wheel_params import WheelParams
+
+ScanProgress = Callable[[int, float], None]  # scans done, log seconds since the first scan
+PhaseProgress = Callable[[str], None]  # the name of the phase starting
+
+NONFINITE_SCAN_STAMP = "scan with a non-finite stamp"
+
+
+@dataclass
+class MapInputs:
+    """What the log offers (the runner decides it from the log's topics)."""
+
+    odometry: bool = False  # Odometry or WheelState messages will come
+    wheels: WheelParams | None = None  # robot geometry: integrate WheelState, fuse wheels
+    fuse_imu: bool = False  # fuse IMU messages with the odometry for the prediction
+    level_with_imu: bool = False  # level scans by the IMU's tilt
+    scan_filter: ScanFilter | None = None  # point filters on each scan (sensor frame)
+
+
+class LocalSlamStream:
+    def __init__(
+        self, config: MapConfig, inputs: MapInputs, progress: ScanProgress | None = None
+    ) -> None:
+        self.config = config
+        c = config.input
+        self.odometry: OdometryInput | None = None
+        if inputs.odometry:
+            fusion = c.fusion if inputs.fuse_imu else None
+            self.odometry = OdometryInput(inputs.wheels, fusion)
+        self.gravity: GravityEstimator | None = None
+        if inputs.level_with_imu:
+            self.gravity = GravityEstimator(config.local_slam.imu_gravity_time_constant)
+        self._imu_mounted = False
+        r = config.range
+        self.scans = ScanInput(
+            c.tracking_frame,
+            r.min_range,
+            r.max_range,
+            r.missing_data_ray_length,
+            inputs.scan_filter,
+        )
+        buffer = self.odometry.buffer if self.odometry is not None else None
+        self.local = LocalTrajectoryBuilder(
+            config.local_slam, PoseExtrapolator(buffer), gravity=self.gravity
+        )
+        self.lag_tracker: OdometryLagTracker | None = None
+        if buffer is not None:
+            if c.odometry_time_offset == "auto":
+                self.lag_tracker = OdometryLagTracker(c.odometry_lag)
+            else:
+                buffer.time_offset = float(c.odometry_time_offset)
+        self.progress = progress
+        self.skipped: Counter[str] = Counter()
+        self._waiting: deque[LaserScan] = deque()
+        self._first_stamp: float | None = None
+        # Per scan, in the order matched:
+        self.scan_stamps: list[float] = []
+        self.scan_local: list[F64] = []
+        self.scan_mounts: list[F64] = []  # the scanner's pose on the robot
+
+    # --- messages in ----------------------------------------------------------------------
+
+    def add_transform(self, msg: TransformStamped) -> None:
+        self.scans.add_transform(msg)
+
+    def add_odometry(self, msg: Odometry | WheelState) -> None:
+        if self.odometry is not None:
+            self.odometry.add(msg)
+            self._release_covered()
+
+    def add_imu(self, msg: Imu) -> None:
+        if self.gravity is not None:
+            if not self._imu_mounted:  # mounted sensor: its rotation is looked up once
+                self._imu_mounted = True
+                mount = self.scans.rotation(msg.frame_id, msg.stamp)
+                if mount is not None:  # else the IMU's axes are taken as the tracking frame's
+                    self.gravity.mount = mount
+            self.gravity.add(msg)
+        if self.odometry is not None:
+            if self.odometry.fusion is not None:
+                self.odometry.add(msg)
+            self._release_covered()
+
+    def add_scan(self, scan: LaserScan) -> None:
+        if not np.isfinite(scan.stamp):
+            self.skipped[NONFINITE_SCAN_STAMP] += 1
+            return
+        if self.odometry is None:
+            self._match(scan)
+            return
+        self._waiting.append(scan)
+        wait = self.config.input.odometry_wait_seconds
+        while self._waiting and scan.stamp - self._waiting[0].stamp > wait:
+            self._match(self._waiting.popleft())
+
+    def drain(self) -> None:
+        """Match the scans still waiting for odometry or accumulating (the end of the log)."""
+        if self.odometry is not None:
+            self.odometry.flush()
+        while self._waiting:
+            self._match(self._waiting.popleft())
+        for res in self.local.flush():
+            self._record(res)
+
+    def _release_covered(self) -> None:
+        assert self.odometry is not None
+        while self._waiting and self.odometry.last_time >= self._waiting[0].stamp:
+            self._match(self._waiting.popleft())
+
+    # --- local SLAM -----------------------------------------------------------------------
+
+    def _match(self, scan: LaserScan) -> None:
+        if self._first_stamp is None:
+            self._first_stamp = scan.stamp
+        data, mount = self.scans.range_data(scan)
+        self.scan_mounts.append(mount)
+        for res in self.local.add_scan(data):
+            self._record(res)
+        if self.progress is not None:
+            self.progress(len(self.scan_mounts), scan.stamp - self._first_stamp)
+
+    def _record(self, res: LocalResult) -> None:
+        self.scan_stamps.append(res.stamp)
+        self.scan_local.append(res.local_pose)
+        # Only scans with odometry around them: across an odometry gap there is nothing to align.
+        if (
+            self.lag_tracker is not None
+            and np.isfinite(res.score)
+            and self.local.extrapolator.uses_odometry_at(res.stamp)
+        ):
+            self.lag_tracker.add(res.stamp, float(res.local_pose[2]))
+            if self.lag_tracker.due():
+                self._update_odometry_lag()
+        self.on_local_result(res)
+
+    def on_local_result(self, res: LocalResult) -> None:
+        """What the job does with each scan's local result (the subclass's)."""
+
+    def on_odometry_shifted(self) -> None:
+        """The odometry's time offset changed: whatever holds odometry poses re-reads them."""
+
+    def _update_odometry_lag(self) -> None:
+        assert self.lag_tracker is not None and self.odometry is not None
+        buffer = self.odometry.buffer
+        t, p = buffer.raw()
+        lag = self.lag_tracker.update(t, p[:, 2], buffer.time_offset)
+        if lag is None:
+            return
+        buffer.time_offset = lag
+        self.local.extrapolator.odometry_changed()
+        self.on_odometry_shifted()
+
+    # --- what the report says -------------------------------------------------------------
+
+    def input_warnings(self) -> list[str]:
+        out = list(self.scans.warnings)
+        buffer = self.odometry.buffer if self.odometry is not None else None
+        # Worth a warning from 20 ms on; below that it is within a scan-matching step of zero.
+        if buffer is not None and self.lag_tracker is not None and abs(buffer.time_offset) >= 0.02:
+            out.append(
+                f"the odometry lags the scans by {buffer.time_offset:+.3f} s (estimated from "
+                "the matched scans); its stamps were shifted by that much"
+            )
+        return out
+
+    def input_stats(self) -> dict[str, object]:
+        """Counts of the input side and of local SLAM, for the report."""
+        local = self.local
+        buffer = self.odometry.buffer if self.odometry is not None else None
+        adopted = self.lag_tracker.adopted if self.lag_tracker is not None else None
+        stamps = self.scan_stamps
+        return {
+            "scans_used": len(stamps),
+            "log_seconds": stamps[-1] - stamps[0] if len(stamps) > 1 else 0.0,
+            "points_filtered": dict(self.scans.points_filtered),
+            **(
+                self.odometry.stats()
+                if self.odometry is not None
+                else {"fusion": None, "odometry_samples_rejected": 0}
+            ),
+            "odometry_time_offset": buffer.time_offset if buffer is not None else None,
+            "odometry_lag_confidence": adopted.confidence if adopted is not None else None,
+            "hypotheses_chosen": dict(local.hypotheses_chosen),
+            "prior_overruled": local.prior_overruled,
+            "scans_without_odometry": local.scans_without_odometry,
+            "late_scans": local.late_scans,
+            "gravity_alignment": (
+                {
+                    "imu_messages": self.gravity.messages,
+                    "max_tilt_deg": float(np.degrees(self.gravity.max_tilt)),
+                }
+                if self.gravity is not None
+                else None
+            ),
+        }
+
+    def scan_mount_poses(self) -> F64:
+        return np.array(self.scan_mounts).reshape(-1, 3)
