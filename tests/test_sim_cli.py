@@ -6,12 +6,15 @@ from pathlib import Path
 
 import numpy as np
 import typer
+import yaml
 from typer.testing import CliRunner
 
 from surveyor.cli import sim_cmd
 from surveyor.core.config import load_config
 from surveyor.io.tum import read_tum
 from surveyor.sim.config import SimConfig
+from surveyor.sim.geometry import min_distance_to_segments
+from surveyor.sim.worlds import get_world
 
 app = typer.Typer()
 sim_cmd.register(app)
@@ -61,3 +64,48 @@ def test_config_file_and_errors(tmp_path: Path) -> None:
     assert bad.exit_code == 2 and "unknown world" in bad.output
     bad = _run("office", "-o", str(tmp_path / "x"), "--set", "lidar.beamz=3")
     assert bad.exit_code == 2 and "lidar.beamz" in bad.output
+
+
+def test_obstacles_kidnap_and_ackermann_through_the_cli(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    r = _run(
+        "office",
+        "-o",
+        str(out),
+        "--seed",
+        "4",
+        "--duration",
+        "30",
+        "--set",
+        "robot.kind=ackermann",
+        "--set",
+        "random_obstacles=5",
+        "--people",
+        "2",
+        "--kidnap-at",
+        "12",
+    )
+    assert r.exit_code == 0, r.output
+    assert "obstacles placed: 5 of 5 random_obstacles, 2 of 2 people" in r.output
+    assert "kidnapped at 12.00 s" in r.output and "car route" in r.output
+    obstacles = yaml.safe_load((out / "obstacles.yaml").read_text())
+    assert obstacles["placed"] == {"obstacles": 0, "random_obstacles": 5, "people": 2}
+    assert [o["kind"] for o in obstacles["obstacles"]] == ["box"] * 5 + ["person"] * 2
+    assert len(obstacles["obstacles"][0]["polygon"]) == 4
+    kidnap = yaml.safe_load((out / "kidnap.yaml").read_text())
+    cfg = load_config(SimConfig, out / "sim_config.yaml")
+    assert cfg.kidnap is not None and cfg.kidnap.at == 12.0 and cfg.random_obstacles == 5
+    assert kidnap["stamp"] == cfg.clock.start_time + 12.0
+    # the TUM ground truth jumps from one pose to the other at the stamp
+    gt = read_tum(out / "ground_truth.tum")
+    i = int(np.searchsorted(gt.stamps, kidnap["stamp"] - 1e-3))
+    np.testing.assert_allclose(gt.se2()[i], kidnap["to"], atol=1e-6)
+    assert np.linalg.norm(gt.positions[i, :2] - gt.positions[i - 1, :2]) > 10.0
+    assert np.linalg.norm(gt.positions[i - 1, :2] - kidnap["from"][:2]) < 0.15
+    walls = get_world("office").segments
+    d = min_distance_to_segments(gt.positions[:, :2], walls)
+    assert d.min() > 0.2
+    # the same folder without a kidnap loses the stale kidnap.yaml
+    assert _run("office", "-o", str(out), "--duration", "2").exit_code == 0
+    assert not (out / "kidnap.yaml").exists()
+    assert yaml.safe_load((out / "obstacles.yaml").read_text())["obstacles"] == []

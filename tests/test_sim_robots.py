@@ -44,6 +44,33 @@ def test_world_routes_stay_clear_of_walls(name: str) -> None:
     assert (dense[:, 1] > ymin).all() and (dense[:, 1] < ymax).all()
 
 
+def test_office_car_route_stays_clear_of_walls() -> None:
+    w = get_world("office")
+    car = w.for_robot("ackermann")
+    assert car is not w and w.for_robot("diff_drive") is w
+    np.testing.assert_array_equal(car.segments, w.segments)  # the same walls, another route
+    path = route_path(car)
+    assert path.length == pytest.approx(car.laps * car.route_length())
+    assert _wall_distance(w.segments, path.points).min() > 0.45
+    # no corner: the heading changes by a few degrees per 0.2 m step at most
+    d = np.diff(np.vstack([car.route, car.route[:1]]), axis=0)
+    turn = np.abs(np.diff(np.unwrap(np.arctan2(d[:, 1], d[:, 0]))))
+    assert turn.max() < 0.1
+
+
+def test_ackermann_drives_the_office_clear_of_walls() -> None:
+    w = get_world("office")
+    cfg = RobotConfig(kind="ackermann")
+    car = w.for_robot(cfg.kind)
+    m = drive(route_path(car), car.start_pose, cfg)
+    # the whole run, checked at every integration step (ground truth, not the route)
+    assert _wall_distance(w.segments, m.pose[:, :2]).min() > 0.2
+    assert m.distance[-1] == pytest.approx(car.laps * car.route_length(), rel=0.03)
+    assert np.abs(m.steer).max() < cfg.max_steering  # drivable: the steering never saturates
+    gaps = np.linalg.norm(car.route[:, None, :] - m.pose[None, ::10, :2], axis=-1).min(axis=1)
+    assert gaps.max() < 0.3
+
+
 def test_world_sizes_match_their_description() -> None:
     def extent(n: str) -> tuple[float, float]:
         b = get_world(n).bounds

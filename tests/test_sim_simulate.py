@@ -265,8 +265,11 @@ def test_config_overrides_and_unknown_keys() -> None:
     assert len(sink.by_topic["/scan"][0].ranges) == 90
 
 
-def test_ackermann_in_a_tight_world_warns() -> None:
+def test_ackermann_on_a_route_too_tight_for_it_warns() -> None:
     cfg = _cfg(robot={"kind": "ackermann"}, lidar={"enabled": False}, imu={"enabled": False})
-    res = simulate(get_world("office"), cfg.model_copy(update={"duration": 60.0}), seed=0)
+    world = get_world("office")
+    world.car_route = None  # the office route turns on the spot
+    res = simulate(world, cfg.model_copy(update={"duration": 60.0}), seed=0)
+    assert not res.car_route
     assert res.min_wall_clearance < 0.25
     assert any("wall" in w for w in res.warnings)

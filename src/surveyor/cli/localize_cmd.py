@@ -45,6 +45,12 @@ def register(app: typer.Typer) -> None:
             list[str] | None,
             typer.Option("--set", help="AMCL option key=value (repeat for several)."),
         ] = None,
+        start: Annotated[
+            float | None, typer.Option(help="Use the log from this many seconds after its start.")
+        ] = None,
+        end: Annotated[
+            float | None, typer.Option(help="Use the log up to this many seconds after its start.")
+        ] = None,
         quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
     ) -> None:
         """Localize the robot of LOG in MAP: trajectory.tum, fused.tum, report.json,
@@ -61,6 +67,8 @@ def register(app: typer.Typer) -> None:
                 None if initial_pose is None else parse_pose(initial_pose),
                 global_,
                 load_config(AmclOptions, None, list(set_ or [])),
+                start=start,
+                end=end,
             )
             with job_progress("localizing", "scans", quiet) as bar:
                 task = bar.add_task("reading the log", total=None, rtf="")

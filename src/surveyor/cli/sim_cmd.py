@@ -33,14 +33,35 @@ def sim(
     overrides: list[str] = typer.Option(
         [], "--set", help="override a config value, e.g. --set lidar.beams=720"
     ),
+    obstacles: int | None = typer.Option(
+        None, "--obstacles", help="random unmapped boxes (= --set random_obstacles=N)"
+    ),
+    people: int | None = typer.Option(
+        None, "--people", help="random person-sized obstacles (= --set people=N)"
+    ),
+    kidnap_at: float | None = typer.Option(
+        None, "--kidnap-at", help="teleport the robot at this robot time (= --set kidnap.at=T)"
+    ),
 ) -> None:
-    """Simulate WORLD and write DIR/sim.mcap, DIR/ground_truth.tum and DIR/sim_config.yaml.
+    """Simulate WORLD and write DIR/sim.mcap, DIR/ground_truth.tum, DIR/sim_config.yaml and
+    DIR/obstacles.yaml (plus DIR/kidnap.yaml when the robot is kidnapped).
 
     ground_truth.tum is base_link in the map frame at every LiDAR scan, stamped with true
     time; a sensor clock offset (clock.offsets.*) shifts only that sensor's header stamps.
+    obstacles.yaml lists the polygons of the obstacles the LiDAR saw that the world (hence a
+    map of a run without them) does not have. An Ackermann robot drives the world's car route
+    where it has one (office).
     """
     with cli_errors():
-        sets = list(overrides) + ([f"duration={duration}"] if duration is not None else [])
+        sets = list(overrides)
+        for key, value in [
+            ("duration", duration),
+            ("random_obstacles", obstacles),
+            ("people", people),
+            ("kidnap.at", kidnap_at),
+        ]:
+            if value is not None:
+                sets.append(f"{key}={value}")
         cfg = load_config(SimConfig, config, sets)
         w = get_world(world)
         out.mkdir(parents=True, exist_ok=True)
@@ -51,15 +72,34 @@ def sim(
         ):
             result = simulate(w, cfg, seed=seed, sink=writer)
         elapsed = time.perf_counter() - started
-        write_tum(
-            out / "ground_truth.tum",
-            result.scan_truth,
-            header=f"surveyor sim {w.name} --seed {seed}: base_link in map, true time",
-        )
-        text = f"# surveyor sim {w.name} --seed {seed}\n"
-        text += yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
-        (out / "sim_config.yaml").write_text(text)
+        _write_outputs(result, out)
     _summary(result, out, elapsed)
+
+
+def _flow_yaml(data: object) -> str:
+    """YAML with short lists (points, poses) on one line."""
+    return yaml.safe_dump(data, sort_keys=False, default_flow_style=None)
+
+
+def _write_outputs(result: SimResult, out: Path) -> None:
+    title = f"surveyor sim {result.world} --seed {result.seed}"
+    write_tum(
+        out / "ground_truth.tum",
+        result.scan_truth,
+        header=f"{title}: base_link in map, true time",
+    )
+    config = yaml.safe_dump(result.config.model_dump(mode="json"), sort_keys=False)
+    (out / "sim_config.yaml").write_text(f"# {title}\n" + config)
+    doc = {"world": result.world, "seed": result.seed} | result.obstacles.as_dict()
+    head = f"# {title}: obstacles not in the world's walls, map frame (m, rad)\n"
+    (out / "obstacles.yaml").write_text(head + _flow_yaml(doc))
+    kidnap = out / "kidnap.yaml"
+    if result.kidnap is not None:
+        doc = result.kidnap.as_dict(result.config.clock.start_time)
+        head = f"# {title}: the robot was teleported; stamp on the true clock (s), poses in map\n"
+        kidnap.write_text(head + _flow_yaml(doc))
+    elif kidnap.exists():  # a stale one from an earlier run into the same folder
+        kidnap.unlink()
 
 
 def _summary(result: SimResult, out: Path, elapsed: float) -> None:
@@ -76,9 +116,35 @@ def _summary(result: SimResult, out: Path, elapsed: float) -> None:
         f"simulated in {elapsed:.1f} s ({result.duration / max(elapsed, 1e-9):.0f}x real time)",
         out=out_console,
     )
+    if result.car_route:
+        say("route: the world's car route (for Ackermann robots)", out=out_console)
+    _print_extras(result)
     for w in result.warnings:
         say_prefixed("warning: ", w, "yellow")
-    say(f"wrote {out / 'sim.mcap'}, ground_truth.tum, sim_config.yaml", out=out_console)
+    wrote = "ground_truth.tum, sim_config.yaml, obstacles.yaml"
+    wrote += ", kidnap.yaml" if result.kidnap is not None else ""
+    say(f"wrote {out / 'sim.mcap'}, {wrote}", out=out_console)
+
+
+def _print_extras(result: SimResult) -> None:
+    """The unmapped obstacles placed and the kidnap, if any."""
+    placement = result.obstacles
+    if placement.obstacles:
+        say(placement.summary(), out=out_console)
+        for o in placement.obstacles:
+            say(
+                f"  {o.kind} ({o.source}) at ({o.center[0]:.2f}, {o.center[1]:.2f}), "
+                f"{o.size[0]:.2f} x {o.size[1]:.2f} m, yaw {o.yaw:.2f}",
+                out=out_console,
+            )
+    k = result.kidnap
+    if k is not None:
+        b, a = k.before, k.after
+        say(
+            f"kidnapped at {k.time:.2f} s: ({b[0]:.2f}, {b[1]:.2f}, {b[2]:.2f}) -> "
+            f"({a[0]:.2f}, {a[1]:.2f}, {a[2]:.2f}), {k.distance:.1f} m",
+            out=out_console,
+        )
 
 
 def register(app: typer.Typer) -> None:

@@ -11,6 +11,8 @@ input:  # which topics and frames the job reads, and how odometry enters
   tracking_frame: base_link  # frame whose trajectory is estimated (scans are moved into it through the log's TF)
   echo: first  # return used of multi-echo laser beams: first, last or strongest
   odometry_wait_seconds: 1.0  # s (log time) a scan waits for odometry covering its stamp before going on without
+  start: null  # s after the log's first stamp from which messages are used; null: from the beginning
+  end: null  # s after the log's first stamp up to which messages are used; null: to the end
   odometry_constraints: true  # odometry constraints between consecutive nodes in the pose graph
   burst_threshold: 0.1  # fraction of scan stamps in bursts above which they are taken as delivery times: chooses delivery_time_stamps
   odometry_time_offset: auto  # s added to the odometry stamps; auto: estimated from the matched scans as the log goes on

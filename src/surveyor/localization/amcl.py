@@ -13,8 +13,12 @@ One ``update`` per scan, with the odometry pose at the scan's time:
    sample size is below half the count) the set is resampled: KLD-adaptive size, each particle
    random from the free space with probability max(0, 1 - w_fast / w_slow).
 
-nav2's update test compares |Δx|, |Δy| (odom frame) with ``update_min_d`` separately; here the
-distance travelled is compared, which does not depend on the heading.
+Where this differs from nav2: the update test compares the distance travelled with
+``update_min_d`` (nav2 compares |Δx| and |Δy| in the odom frame separately, which depends on the
+heading); ``w_slow`` / ``w_fast`` are bias-corrected averages (nav2's start at the first
+update's likelihood, so with α_slow = 0.001 w_slow keeps the value of a poorly initialised first
+update for ~1000 updates), and an injection restarts only ``w_fast`` (from ``w_slow``) where
+nav2 zeroes both, so that a filter that has settled on a wrong pose keeps injecting.
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ from surveyor.localization.resampling import (
     kld_limit,
     random_particle_probability,
     resample,
-    running_average,
+    RunningAverage,
 )
 
 
@@ -69,8 +73,8 @@ class Amcl:
         self._limits = kld_limit(ks, o.pf_err, o.pf_z, o.min_particles, o.max_particles)
         self.particles: F64 = np.zeros((0, 3))
         self.weights: F64 = np.zeros(0)
-        self.w_slow = 0.0
-        self.w_fast = 0.0
+        self._slow = RunningAverage(o.recovery_alpha_slow)
+        self._fast = RunningAverage(o.recovery_alpha_fast)
         self.stats = AmclStats()
         self._odom: F64 | None = None
         self._resample_count = 0
@@ -94,7 +98,8 @@ class Amcl:
     def _reset(self, particles: F64) -> None:
         self.particles = np.ascontiguousarray(particles)
         self.weights = np.full(len(particles), 1.0 / len(particles))
-        self.w_slow = self.w_fast = 0.0
+        self._slow.reset()
+        self._fast.reset()
         self._odom = None
         self._resample_count = 0
 
@@ -144,9 +149,8 @@ class Amcl:
             # The mean likelihood under the current weights. nav2 divides the same sum by the
             # particle count (its weights are 1/N after resampling): the ratio w_fast / w_slow
             # is the same, but ours does not jump when the KLD count changes.
-            o = self.options
-            self.w_slow = running_average(self.w_slow, w_avg, o.recovery_alpha_slow)
-            self.w_fast = running_average(self.w_fast, w_avg, o.recovery_alpha_fast)
+            self._slow.add(w_avg)
+            self._fast.add(w_avg)
 
     def _maybe_resample(self) -> None:
         n = len(self.particles)
@@ -163,9 +167,12 @@ class Amcl:
         )
         self.particles = out.particles
         self.weights = np.full(len(out.particles), 1.0 / len(out.particles))
-        if p_random > 0.0 and False:
-            # nav2: reset the averages so that one recovery does not run away into randomness
-            self.w_slow = self.w_fast = 0.0
+        if p_random > 0.0:
+            # nav2 zeroes both averages here, so the next update's likelihood becomes the new
+            # reference: a filter kidnapped onto a wrong pose then sees nothing amiss and
+            # injects no more. Only w_fast restarts (from w_slow): the injection pauses and
+            # resumes while the likelihood stays below its long-term level.
+            self._fast.restart_from(self._slow)
         self.stats.resamples += 1
         self.stats.injected += out.injected
 
@@ -178,6 +185,14 @@ class Amcl:
     def hypotheses(self) -> list[tuple[float, F64, F64]]:
         """Every cluster as (total weight, mean, covariance), heaviest first."""
         return [(c.weight, c.mean, c.cov) for c in clusters(self.particles, self.weights)]
+
+    @property
+    def w_slow(self) -> float:
+        return self._slow.value
+
+    @property
+    def w_fast(self) -> float:
+        return self._fast.value
 
     @property
     def effective_sample_size(self) -> float:

@@ -23,6 +23,12 @@ from surveyor.mapping.scan_input import ScanInput
 from surveyor.odometry.wheel_params import WheelParams
 
 NO_ODOMETRY = "scan without odometry at its stamp"
+# The filter counts as converged when its estimate's position and heading standard deviations are
+# below these (m, rad), and as lost when, once converged, an update injects more than
+# LOST_INJECTED of its particles at random or the position spread exceeds LOST_STD.
+CONVERGED_STD = (0.25, 0.25)
+LOST_INJECTED = 0.05
+LOST_STD = 1.0
 NONFINITE_STAMP = "scan with a non-finite stamp"
 
 
@@ -45,6 +51,9 @@ class AmclTrack:
     particle_counts: list[int] = field(default_factory=list)
     snapshots: list[ParticleSnapshot] = field(default_factory=list)
     mounts: list[F64] = field(default_factory=list)
+    odometry: list[F64] = field(default_factory=list)  # odom pose of base_link, per scan
+    events: list[dict[str, float | str]] = field(default_factory=list)  # lost / recovered
+    converged_at: float | None = None  # stamp of the first converged update
 
 
 class AmclStream:
@@ -66,6 +75,8 @@ class AmclStream:
         self._waiting: deque[LaserScan] = deque()
         self._map_to_odom: F64 | None = None
         self._covariance: F64 = np.full((3, 3), np.nan)
+        self._injected = 0
+        self._state = "searching"  # or "tracking", after convergence
 
     def add_transform(self, msg: TransformStamped) -> None:
         self.scans.add_transform(msg)
@@ -103,7 +114,7 @@ class AmclStream:
         obs = ScanObservation(
             origin=mount[:2].copy(),
             heading=float(mount[2]),
-            angles=scan.angles(),
+            angles=np.asarray(scan.angles, dtype=np.float64),
             ranges=ranges,
             range_max=float(scan.range_max) if np.isfinite(scan.range_max) else 30.0,
             range_min=float(scan.range_min),
@@ -120,10 +131,33 @@ class AmclStream:
             t.update_stamps.append(scan.stamp)
             t.particle_counts.append(len(self.amcl.particles))
             self._maybe_snapshot(scan.stamp)
+            self._watch(scan.stamp)
         self.track.stamps.append(scan.stamp)
         self.track.poses.append(se2.compose(self._map_to_odom, odom))
         self.track.covariances.append(self._covariance)
         self.track.mounts.append(mount)
+        self.track.odometry.append(odom)
+
+    def _watch(self, stamp: float) -> None:
+        """Convergence, lost and recovered events from the spread and the random injection."""
+        cov = self._covariance
+        std_xy = float(np.sqrt(max(cov[0, 0] + cov[1, 1], 0.0)))
+        std_yaw = float(np.sqrt(max(cov[2, 2], 0.0)))
+        injected = self.amcl.stats.injected - self._injected
+        self._injected = self.amcl.stats.injected
+        converged = std_xy < CONVERGED_STD[0] and std_yaw < CONVERGED_STD[1]
+        t = self.track
+        if self._state == "searching" and converged:
+            self._state = "tracking"
+            if t.converged_at is None:
+                t.converged_at = stamp
+            else:
+                t.events.append({"event": "recovered", "stamp": stamp})
+        elif self._state == "tracking":
+            n = max(len(self.amcl.particles), 1)
+            if injected > LOST_INJECTED * n or std_xy > LOST_STD:
+                self._state = "searching"
+                t.events.append({"event": "lost", "stamp": stamp})
 
     def _maybe_snapshot(self, stamp: float) -> None:
         snaps = self.track.snapshots
@@ -134,3 +168,23 @@ class AmclStream:
 
     def poses(self) -> F64:
         return np.array(self.track.poses).reshape(-1, 3)
+
+    def amcl_events(self) -> dict[str, object]:
+        """Convergence and lost/recovered events for the report, with the distance the robot
+        had travelled (odometry) at each."""
+        t = self.track
+        odom = np.array(t.odometry).reshape(-1, 2 + 1)
+        travel = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(odom[:, :2], axis=0).T))])
+        stamps = np.asarray(t.stamps)
+
+        def at(stamp: float) -> float:
+            return float(travel[min(np.searchsorted(stamps, stamp), len(travel) - 1)])
+
+        first = float(stamps[0]) if len(stamps) else 0.0
+        conv = t.converged_at
+        return {
+            "converged_after_s": None if conv is None else conv - first,
+            "converged_after_m": None if conv is None else at(conv),
+            "events": [{**e, "travelled_m": at(float(e["stamp"]))} for e in t.events],
+            "random_particles_injected": self.amcl.stats.injected,
+        }

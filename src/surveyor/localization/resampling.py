@@ -99,9 +99,31 @@ def random_particle_probability(w_slow: float, w_fast: float) -> float:
     return max(0.0, 1.0 - w_fast / w_slow)
 
 
-def running_average(avg: float, value: float, alpha: float) -> float:
-    """avg + α (value - avg); the first value starts the average (nav2)."""
-    return value if avg == 0.0 else avg + alpha * (value - avg)
+@dataclass(slots=True)
+class RunningAverage:
+    """Exponential average with gain α, bias-corrected: ``value`` is the plain mean of the
+    samples while fewer than ~1/α have come, then the usual EMA (the gain is α / c with
+    c = 1 - (1 - α)^t). nav2 starts its average at the first sample and then uses gain α,
+    so w_slow (α = 0.001) stays near the first update's likelihood for ~1000 updates."""
+
+    alpha: float
+    value: float = 0.0
+    warmth: float = 0.0  # c: 0 before the first sample, → 1
+
+    def add(self, x: float) -> float:
+        self.warmth = (1.0 - self.alpha) * self.warmth + self.alpha
+        gain = self.alpha / self.warmth if self.warmth > 0.0 else 1.0
+        self.value += gain * (x - self.value)
+        return self.value
+
+    def reset(self) -> None:
+        self.value = 0.0
+        self.warmth = 0.0
+
+    def restart_from(self, other: RunningAverage) -> None:
+        """Take another average's value as if it had always been this one's."""
+        self.value = other.value
+        self.warmth = 1.0
 
 
 __all__ = [
@@ -111,6 +133,6 @@ __all__ = [
     "kld_limit",
     "random_particle_probability",
     "resample",
-    "running_average",
+    "RunningAverage",
     "systematic_indices",
 ]

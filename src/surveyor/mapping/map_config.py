@@ -26,6 +26,10 @@ class MapInputOptions(BaseModel):
     echo: EchoMode = EchoMode.FIRST
     # Scans wait this long (log time) for odometry covering their stamp before going on without.
     odometry_wait_seconds: float = 1.0
+    # Only the messages whose stamps lie this many seconds after the log's first stamp or later
+    # (start) and before end are used; None: from the beginning / to the end.
+    start: float | None = Field(None, ge=0.0)
+    end: float | None = Field(None, gt=0.0)
     # Odometry constraints between consecutive nodes in the pose graph.
     odometry_constraints: bool = True
     # Above this fraction of scan stamps arriving in bursts, the log is taken to carry

@@ -40,7 +40,7 @@ from surveyor.odometry.fusion_run import FusionResult, fuse_messages
 from surveyor.odometry.fusion_topics import FusionTopics
 from surveyor.odometry.wheel_params import WheelParams
 from surveyor.pipelines.localize_products import odometry_trajectory, write_localization_products
-from surveyor.pipelines.log_source import LogSource
+from surveyor.pipelines.log_source import LogSource, time_window
 from surveyor.pipelines.map_job import feed, pick_scan_topic, pick_topics
 from surveyor.pipelines.products import Products
 from surveyor.pipelines.profiles import AUTO, ScanStampProperties, choose_map_profile, with_profile
@@ -63,6 +63,8 @@ class LocalizationInput:
     amcl: AmclOptions = field(default_factory=AmclOptions)
     frozen: FrozenMapOptions = field(default_factory=FrozenMapOptions)
     profile: str = AUTO
+    start: float | None = None  # s after the log's first stamp: use the messages from here
+    end: float | None = None  # ... up to here
 
 
 @dataclass
@@ -142,7 +144,9 @@ def localize_log(
         runner = _make_runner(request, known, cfg, topics, wheels, progress, total)
         odometry: list[tuple[str, Message]] = []
         stream = _keep_odometry(
-            src.stream(cfg.sensors, topics.streamed()), topics.odometry, odometry
+            time_window(src.stream(cfg.sensors, topics.streamed()), request.start, request.end),
+            topics.odometry,
+            odometry,
         )
         scans_read = feed(runner, stream, scan)  # type: ignore[arg-type]
         runner.drain()

@@ -38,6 +38,10 @@ def write_localization_products(
     report: dict[str, Any],
 ) -> None:
     products.trajectory(traj, "trajectory.tum")
+    mounts = _mounts(runner, len(traj))
+    if mounts is not None:  # the scanner's poses: what benchmarks of laser poses score
+        scanner = Trajectory.from_se2(traj.stamps, se2.compose(traj.se2(), mounts))
+        products.trajectory(scanner, "scan_poses.tum")
     if fused is not None and fused.fused_global is not None and len(fused.fused_global):
         products.trajectory(fused.fused_global, "fused.tum")
     snapshots = _snapshots(runner)
@@ -54,6 +58,15 @@ def write_localization_products(
     products.record("localization.png")
     _write_mcap(products, occupancy, traj, runner, odometry, snapshots)
     products.report(report)
+
+
+def _mounts(runner: Runner, n: int) -> F64 | None:
+    if isinstance(runner, AmclStream):
+        m = np.array(runner.track.mounts).reshape(-1, 3)
+    else:
+        poses, ok = runner.poses()
+        m = runner.scan_mount_poses()[: len(ok)][ok]
+    return m if len(m) == n else None
 
 
 def _snapshots(runner: Runner) -> list[tuple[str, F64]]:

@@ -123,6 +123,26 @@ def _keyed(
         yield m.stamp + offset, rank, k, t, m, r
 
 
+def time_window(
+    stream: Iterable[tuple[str, Message]], start: float | None, end: float | None
+) -> Iterator[tuple[str, Message]]:
+    """The messages stamped within [first + start, first + end) of the stream's first stamp
+    (static transforms pass always: they hold for the whole log)."""
+    if start is None and end is None:
+        yield from stream
+        return
+    first: float | None = None
+    for topic, msg in stream:
+        if getattr(msg, "static", False):
+            yield topic, msg
+            continue
+        if first is None:
+            first = msg.stamp
+        rel = msg.stamp - first
+        if (start is None or rel >= start) and (end is None or rel < end):
+            yield topic, msg
+
+
 class LogSource:
     """An opened log: its topics by kind, topic choice, and the sensor-layer stream.
 

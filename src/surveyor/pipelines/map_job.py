@@ -24,7 +24,7 @@ from surveyor.mapping.map_builder import MapBuilder, MapResult
 from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.scan_input import ScanFilter
 from surveyor.odometry.wheel_params import WheelParams
-from surveyor.pipelines.log_source import LogSource
+from surveyor.pipelines.log_source import LogSource, time_window
 from surveyor.pipelines.products import Products
 from surveyor.pipelines.profiles import (
     AUTO,
@@ -118,7 +118,9 @@ def map_log(
             None if progress is None else (lambda done, sec: progress(done, total, sec)),
             on_phase,
         )
-        scans_read = feed(builder, src.stream(cfg.sensors, topics.streamed()), topics.scan)
+        messages = src.stream(cfg.sensors, topics.streamed())
+        window = time_window(messages, cfg.input.start, cfg.input.end)
+        scans_read = feed(builder, window, topics.scan)
         builder.drain()
         read_report, sensor_report = src.read_report, src.sensor_report
     if not builder.scan_stamps:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy import ndimage
 
 from surveyor.core.arrays import F64
@@ -42,6 +43,13 @@ class Obstacle:
     size: tuple[float, float]  # width, height (a person: its diameter twice)
     yaw: float
     polygon: F64  # (K, 2) corners, counter-clockwise, map frame
+
+    def radii(self) -> tuple[float, float]:
+        """(inradius, circumradius) around the centre: the obstacle covers the inner disc and
+        lies within the outer one."""
+        inner = min(self.size) / 2 * (np.cos(np.pi / 8) if self.kind == "person" else 1.0)
+        outer = float(np.linalg.norm(self.polygon - np.asarray(self.center), axis=1).max())
+        return float(inner), outer
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -119,7 +127,7 @@ class FreeSpace:
         return self.centres[ok[rng.integers(len(ok))]] + rng.uniform(-GRID / 2, GRID / 2, 2)
 
 
-def _raster(segments: F64, shape: tuple[int, int], origin: F64) -> F64:
+def _raster(segments: F64, shape: tuple[int, int], origin: F64) -> NDArray[np.bool_]:
     """Cells touched by the segments (sampled at a quarter cell), as a boolean grid."""
     mask = np.zeros(shape, dtype=bool)
     for x1, y1, x2, y2 in segments:
@@ -135,37 +143,50 @@ def _raster(segments: F64, shape: tuple[int, int], origin: F64) -> F64:
 def free_space(world: World, keep_out: F64) -> FreeSpace:
     """The free space of ``world`` reachable from its route; ``keep_out`` are the route legs."""
     x0, y0, x1, y1 = world.bounds
-    origin = np.array([x0, y0])
-    shape = (int(np.ceil((x1 - x0) / GRID)), int(np.ceil((y1 - y0) / GRID)))
+    origin = np.array([x0, y0]) - GRID  # a cell of margin: walls on the bounds are in the grid
+    shape = (int(np.ceil((x1 - x0) / GRID)) + 3, int(np.ceil((y1 - y0) / GRID)) + 3)
     walls = _raster(world.segments, shape, origin)
     wall_d = ndimage.distance_transform_edt(~walls) * GRID
     route_d = ndimage.distance_transform_edt(~_raster(keep_out, shape, origin)) * GRID
     # the band around the walls is several cells wide: the flood fill cannot leak through
     labels, _ = ndimage.label(wall_d >= WALL_CLEARANCE)
-    ix = np.clip(((world.route[:, 0] - x0) / GRID).astype(int), 0, shape[0] - 1)
-    iy = np.clip(((world.route[:, 1] - y0) / GRID).astype(int), 0, shape[1] - 1)
+    ix = np.clip(((world.route[:, 0] - origin[0]) / GRID).astype(int), 0, shape[0] - 1)
+    iy = np.clip(((world.route[:, 1] - origin[1]) / GRID).astype(int), 0, shape[1] - 1)
     reach = np.isin(labels, np.setdiff1d(labels[ix, iy], [0]))
     gx, gy = np.nonzero(reach)
     centres = origin + (np.column_stack([gx, gy]) + 0.5) * GRID
     return FreeSpace(centres, wall_d[gx, gy], route_d[gx, gy])
 
 
+def _clear_of_others(new: Obstacle, placed: list[Obstacle]) -> bool:
+    sides = polygon_segments(new.polygon)
+    inner, outer = new.radii()
+    for other in placed:
+        gap = float(np.hypot(new.center[0] - other.center[0], new.center[1] - other.center[1]))
+        other_inner, other_outer = other.radii()
+        if gap < inner + other_inner + WALL_CLEARANCE:  # the inner discs alone are too close
+            return False
+        if gap >= outer + other_outer + WALL_CLEARANCE:  # the outer discs are far enough apart
+            continue
+        if segment_set_distance(sides, polygon_segments(other.polygon)) < WALL_CLEARANCE:
+            return False
+        if inside_polygon(new.polygon, other.polygon).any():
+            return False
+        if inside_polygon(other.polygon, new.polygon).any():
+            return False
+    return True
+
+
 def _fits(new: Obstacle, walls: F64, keep_out: F64, placed: list[Obstacle]) -> bool:
-    """The exact checks: clearances to walls, route and the obstacles placed so far."""
-    poly = new.polygon
-    sides = polygon_segments(poly)
+    """The exact checks: clearances to the obstacles placed so far, the walls and the route."""
+    if not _clear_of_others(new, placed):
+        return False
+    sides = polygon_segments(new.polygon)
     if segment_set_distance(sides, walls) < WALL_CLEARANCE:
         return False
     if segment_set_distance(sides, keep_out) < ROUTE_CLEARANCE:
         return False
-    if inside_polygon(keep_out[:, :2], poly).any():
-        return False
-    for other in placed:
-        if segment_set_distance(sides, polygon_segments(other.polygon)) < WALL_CLEARANCE:
-            return False
-        if inside_polygon(poly, other.polygon).any() or inside_polygon(other.polygon, poly).any():
-            return False
-    return True
+    return not inside_polygon(keep_out[:, :2], new.polygon).any()
 
 
 def _draw(kind: str, rng: np.random.Generator, space: FreeSpace) -> Obstacle | None:

@@ -77,7 +77,8 @@ class SimResult:
     path_length: float = 0.0
     min_wall_clearance: float = float("inf")
     warnings: list[str] = field(default_factory=list)
-    obstacles: ObstaclePlacement | None = None  # the unmapped obstacles the LiDAR saw
+    # the unmapped obstacles the LiDAR saw
+    obstacles: ObstaclePlacement = field(default_factory=lambda: ObstaclePlacement([], {}, {}))
     min_obstacle_clearance: float = float("inf")
     kidnap: KidnapEvent | None = None
     car_route: bool = False  # driven on the world's car route (Ackermann)
