@@ -226,7 +226,8 @@ def read_map(yaml_path: str | Path) -> OccupancyMap:
     try:
         meta = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as e:
-        raise InputError(str(path), f"cannot read map YAML: {e}") from e
+        what = " ".join(str(e).split())  # YAML errors span several lines
+        raise InputError(str(path), f"cannot read map YAML: {what}") from e
     if not isinstance(meta, dict):
         raise InputError(str(path), "map YAML is not a mapping")
     image = Path(str(_require(meta, "image", path)))

@@ -29,8 +29,9 @@ class MapModel:
     max_dist: float  # laser_likelihood_max_dist (m)
     hit_field: F32  # (H, W) exp(-d² / 2σ²) of ``distance``: the Gaussian part of the field
     hit_far: float  # the same at max_dist: what an endpoint off the map scores
-    blocked: np.ndarray  # (H, W) uint8, 1 where a ray stops (occupied or unknown, as nav2)
-    clearance: F32  # (H, W) cells from each cell centre to the nearest blocked cell centre
+    # (H, W) uint8: 0 where a ray stops (occupied or unknown, as nav2's map_calc_range), else
+    # the whole cells from the cell's centre to the nearest such cell's centre (floor, ≤ 255)
+    clearance: np.ndarray
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -81,11 +82,7 @@ def build_map_model(occupancy: OccupancyMap, max_dist: float, sigma_hit: float) 
     d = distance_transform_edt(~occupied) * res if occupied.any() else np.full(g.shape, np.inf)
     distance = np.minimum(d, max_dist).astype(np.float32)
     hit_field = np.exp(-(distance.astype(np.float64) ** 2) / (2.0 * sigma_hit**2))
-    blocked = ~free
-    if blocked.any():
-        clearance = distance_transform_edt(~blocked)
-    else:
-        clearance = np.full(g.shape, float(max(g.shape)))
+    clearance = distance_transform_edt(free) if (~free).any() else np.full(g.shape, 255.0)
     iy, ix = np.nonzero(free)
     return MapModel(
         resolution=res,
@@ -96,6 +93,5 @@ def build_map_model(occupancy: OccupancyMap, max_dist: float, sigma_hit: float) 
         max_dist=float(max_dist),
         hit_field=np.ascontiguousarray(hit_field, dtype=np.float32),
         hit_far=math.exp(-(max_dist**2) / (2.0 * sigma_hit**2)),
-        blocked=np.ascontiguousarray(blocked, dtype=np.uint8),
-        clearance=np.ascontiguousarray(clearance, dtype=np.float32),
+        clearance=np.ascontiguousarray(np.minimum(np.floor(clearance), 255), dtype=np.uint8),
     )

@@ -114,7 +114,8 @@ def _likelihood_field(
 
 def beam(particles: F64, scan: PreparedScan, m: MapModel, o) -> F64:
     """``p = 1 + Σ pz³`` per particle, each beam's pz the four-part mixture of Thrun's beam
-    model (Table 6.1) as nav2 weighs it, expected ranges ray cast from the sensor."""
+    model (Table 6.1) as nav2 weighs it, expected ranges ray cast from the sensor (``o``: the
+    AmclOptions)."""
     out = np.empty(len(particles))
     _beam(
         np.ascontiguousarray(particles, dtype=np.float64),
@@ -123,7 +124,6 @@ def beam(particles: F64, scan: PreparedScan, m: MapModel, o) -> F64:
         scan.ranges,
         scan.is_max,
         scan.range_max,
-        m.blocked,
         m.clearance,
         *m.grid_args(),
         o.z_hit,
@@ -137,45 +137,84 @@ def beam(particles: F64, scan: PreparedScan, m: MapModel, o) -> F64:
     return out
 
 
-@njit(cache=True)
-def cast_ray(blocked, clearance, x, y, dx, dy, max_t):  # pragma: no cover - numba
-    """Distance (cells) from ``(x, y)`` (grid cells) along the unit ``(dx, dy)`` to the first
-    blocked cell (occupied or unknown, as nav2's ``map_calc_range``); ``max_t`` if none is
-    nearer or the ray leaves the map.
+def cast_rays(m: MapModel, starts: F64, angles: F64, max_range: float) -> F64:
+    """Expected ranges (m) of rays from ``starts`` ``(N, 2)`` (map frame) at ``angles``
+    (map frame): the distance to the first cell that is not free, ``max_range`` if none is
+    nearer or the ray leaves the map. What the beam model casts, one ray at a time."""
+    local = m.to_grid(np.column_stack([np.asarray(starts).reshape(-1, 2), angles]))
+    inv = 1.0 / m.resolution
+    n = len(local)
+    t = np.zeros(n)
+    _cast_wave(
+        m.clearance,
+        local[:, 0] * inv,
+        local[:, 1] * inv,
+        np.cos(local[:, 2]),
+        np.sin(local[:, 2]),
+        t,
+        n,
+        max_range * inv,
+    )
+    return t * m.resolution
 
-    Sphere tracing on the clearance field while the nearest blocked cell is more than two
-    cells away (a step of clearance - √2 cannot enter one), then exact cell-by-cell steps.
+
+@njit(cache=True)
+def _cast_wave(clear, sx, sy, dx, dy, t, n, max_t):  # pragma: no cover - numba
+    """Cast rays 0..n-1 (cell units) together, one step of each in turn: each ray's steps
+    depend on each other (step, read the map, step again), so advancing several at once lets
+    the processor overlap their memory reads. ``t`` (zeros in) gets the distances (cells).
+
+    A step is a sphere-tracing jump while the nearest blocked cell is more than two cells away
+    (a jump of clearance - √2 cannot enter one: the ray point and the blocked cell are each
+    within √2/2 of their cell centres), else an exact move into the next cell along the ray.
     """
-    h, w = blocked.shape
-    t = 0.0
-    while t < max_t:
-        px = x + t * dx
-        py = y + t * dy
-        if px < 0.0 or py < 0.0 or px >= w or py >= h:
-            return max_t
-        ix = int(px)
-        iy = int(py)
-        if blocked[iy, ix]:
-            return t
-        d = clearance[iy, ix]
-        if d > 2.0:
-            t += d - 1.415
-            continue
-        # leave the current cell through its nearest side
-        if dx > 0.0:
-            tx = (ix + 1.0 - px) / dx
-        elif dx < 0.0:
-            tx = (ix - px) / dx
-        else:
-            tx = np.inf
-        if dy > 0.0:
-            ty = (iy + 1.0 - py) / dy
-        elif dy < 0.0:
-            ty = (iy - py) / dy
-        else:
-            ty = np.inf
-        t += min(tx, ty) + 1e-6
-    return max_t
+    h, w = clear.shape
+    live = np.ones(n, dtype=np.bool_)
+    alive = n
+    while alive > 0:
+        alive = 0
+        for j in range(n):
+            if not live[j]:
+                continue
+            tj = t[j]
+            if tj >= max_t:
+                t[j] = max_t
+                live[j] = False
+                continue
+            px = sx[j] + tj * dx[j]
+            py = sy[j] + tj * dy[j]
+            if px < 0.0 or py < 0.0 or px >= w or py >= h:
+                t[j] = max_t  # off the map: nothing in the way (nav2)
+                live[j] = False
+                continue
+            ix = int(px)
+            iy = int(py)
+            d = clear[iy, ix]
+            if d == 0:
+                live[j] = False  # entered a blocked cell at tj
+                continue
+            alive += 1
+            if d > 2:
+                t[j] = tj + d - 1.415
+                continue
+            ddx = dx[j]
+            ddy = dy[j]
+            if ddx > 0.0:
+                tx = (ix + 1.0 - px) / ddx
+            elif ddx < 0.0:
+                tx = (ix - px) / ddx
+            else:
+                tx = np.inf
+            if ddy > 0.0:
+                ty = (iy + 1.0 - py) / ddy
+            elif ddy < 0.0:
+                ty = (iy - py) / ddy
+            else:
+                ty = np.inf
+            t[j] = tj + min(tx, ty) + 1e-6
+
+
+_BLOCK = 16  # particles whose rays are cast together
 
 
 @njit(cache=True, parallel=True)
@@ -186,8 +225,7 @@ def _beam(
     ranges,
     is_max,
     range_max,
-    blocked,
-    clearance,
+    clear,
     ox,
     oy,
     oc,
@@ -205,31 +243,45 @@ def _beam(
     max_t = range_max * inv
     denom = 2.0 * sigma_hit * sigma_hit
     rand = z_rand / range_max
+    yaw0 = math.atan2(os_, oc)
     nb = ranges.shape[0]
-    for k in prange(poses.shape[0]):
-        px = poses[k, 0] - ox
-        py = poses[k, 1] - oy
-        gx = oc * px + os_ * py
-        gy = -os_ * px + oc * py
-        th = poses[k, 2] - math.atan2(os_, oc)
-        c = math.cos(th)
-        s = math.sin(th)
-        sx = (gx + c * origin[0] - s * origin[1]) * inv  # sensor position, cells
-        sy = (gy + s * origin[0] + c * origin[1]) * inv
-        p = 1.0
+    n = poses.shape[0]
+    for blk in prange((n + _BLOCK - 1) // _BLOCK):
+        a0 = blk * _BLOCK
+        m = min(n, a0 + _BLOCK) - a0
+        sx = np.empty(m)
+        sy = np.empty(m)
+        th = np.empty(m)
+        dx = np.empty(m)
+        dy = np.empty(m)
+        t = np.empty(m)
+        p = np.ones(m)
+        for j in range(m):
+            # the sensor in the grid frame (cells)
+            px = poses[a0 + j, 0] - ox
+            py = poses[a0 + j, 1] - oy
+            th[j] = poses[a0 + j, 2] - yaw0
+            c = math.cos(th[j])
+            s = math.sin(th[j])
+            sx[j] = (oc * px + os_ * py + c * origin[0] - s * origin[1]) * inv
+            sy[j] = (-os_ * px + oc * py + s * origin[0] + c * origin[1]) * inv
         for i in range(nb):
-            a = th + angles[i]
-            expected = cast_ray(blocked, clearance, sx, sy, math.cos(a), math.sin(a), max_t) * res
-            z = ranges[i] - expected
-            pz = z_hit * math.exp(-(z * z) / denom)
-            if z < 0.0:
-                pz += z_short * lambda_short * math.exp(-lambda_short * ranges[i])
-            if is_max[i]:
-                pz += z_max
-            else:
-                pz += rand
-            p += pz * pz * pz
-        out[k] = p
+            for j in range(m):
+                dx[j] = math.cos(th[j] + angles[i])
+                dy[j] = math.sin(th[j] + angles[i])
+                t[j] = 0.0
+            _cast_wave(clear, sx, sy, dx, dy, t, m, max_t)
+            r = ranges[i]
+            short = z_short * lambda_short * math.exp(-lambda_short * r)
+            tail = z_max if is_max[i] else rand
+            for j in range(m):
+                z = r - t[j] * res
+                pz = z_hit * math.exp(-(z * z) / denom) + tail
+                if z < 0.0:
+                    pz += short
+                p[j] += pz * pz * pz
+        for j in range(m):
+            out[a0 + j] = p[j]
 
 
 def weigh(weights: F64, likelihood: F64) -> tuple[F64, float]:
