@@ -10,9 +10,10 @@ filter update (motion model, laser model, resampling, KLD count, random injectio
 resampling at every update (selective_resampling off) so each update pays for it.
 
 Per update: p50 / p95 wall-clock of ``Amcl.update`` over ``--updates`` updates after a numba
-warm-up, and the same for its parts (laser model alone, motion model alone, resampling alone,
-``estimate``). Prints everything and replaces the ``## Localization (bench-localization)``
-section of ``benchmarks/RESULTS.md`` (unless ``--no-write``).
+warm-up, and the same for its parts (laser model alone, with numba's threads and with one,
+motion model alone, resampling alone, ``estimate``). Prints everything and replaces the
+``## Localization (bench-localization)`` section of ``benchmarks/RESULTS.md`` (unless
+``--no-write``).
 """
 
 from __future__ import annotations
@@ -136,6 +137,10 @@ def run_model(model: str, occ: OccupancyMap, segments: np.ndarray, updates: int)
     parts = amcl.particles.copy()
     reps = max(50, updates)
     sensor = timed(lambda: amcl.likelihood(parts, obs[-1]), reps)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    serial = timed(lambda: amcl.likelihood(parts, obs[-1]), reps)
+    numba.set_num_threads(threads)
     delta = se2.between(truth[-2], truth[-1])
     motion = timed(lambda: sample_motion(parts, delta, opts, amcl.rng), reps)
     w = amcl.likelihood(parts, obs[-1])
@@ -151,6 +156,7 @@ def run_model(model: str, occ: OccupancyMap, segments: np.ndarray, updates: int)
         "init": t_init,
         "update": percentiles(t_update),
         "sensor": percentiles(sensor),
+        "serial": percentiles(serial),
         "motion": percentiles(motion),
         "resample": percentiles(res),
         "estimate": percentiles(est),
@@ -173,7 +179,8 @@ def main() -> None:
         results[model] = r
         print(
             f"{model:17s} update p50 {r['update'][0]:.2f} ms p95 {r['update'][1]:.2f} ms | laser "
-            f"{r['sensor'][0]:.2f}/{r['sensor'][1]:.2f} | motion {r['motion'][0]:.2f}/"
+            f"{r['sensor'][0]:.2f}/{r['sensor'][1]:.2f} (1 thread {r['serial'][0]:.2f}/"
+            f"{r['serial'][1]:.2f}) | motion {r['motion'][0]:.2f}/"
             f"{r['motion'][1]:.2f} | resample {r['resample'][0]:.2f}/{r['resample'][1]:.2f} | "
             f"estimate {r['estimate'][0]:.2f}/{r['estimate'][1]:.2f} ms | map precompute "
             f"{r['init'] * 1e3:.0f} ms | error mean {r['err'][0] * 100:.1f} cm max "
@@ -201,12 +208,13 @@ def report(results: dict, updates: int, load_start: float, occ: OccupancyMap) ->
         f"over {updates} updates after a numba warm-up. Target: ≤ 5 ms per update with the "
         "likelihood field.",
         "",
-        "| laser model | update p50 / p95 | laser model | motion model | resampling + KLD | "
-        "estimate (clusters) | map precompute | tracking error mean / max |",
-        "|---|---|---|---|---|---|---|---|",
+        "| laser model | update p50 / p95 | laser model | laser model, 1 thread | motion model | "
+        "resampling + KLD | estimate (clusters) | map precompute | tracking error mean / max |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for model, r in results.items():
-        cells = [f"{r[k][0]:.2f} / {r[k][1]:.2f}" for k in ("update", "sensor", "motion")]
+        keys = ("update", "sensor", "serial", "motion")
+        cells = [f"{r[k][0]:.2f} / {r[k][1]:.2f}" for k in keys]
         cells += [f"{r[k][0]:.2f} / {r[k][1]:.2f}" for k in ("resample", "estimate")]
         lines.append(
             f"| {model} | " + " | ".join(cells) + f" | {r['init'] * 1e3:.0f} ms | "
@@ -217,7 +225,11 @@ def report(results: dict, updates: int, load_start: float, occ: OccupancyMap) ->
         "The laser models are numba kernels parallel over the particles; the beam model ray "
         "casts every used beam of every particle (sphere tracing on the clearance field, then "
         "cell by cell near obstacles). The update includes the Python around the kernels "
-        "(scan preparation, weights, effective sample size, resampling).",
+        "(scan preparation, weights, effective sample size, resampling). On this shared "
+        "2-core machine the figures move by 2-5× from run to run with the other jobs' load: a "
+        "parallel kernel of a fraction of a millisecond waits for its second thread whenever "
+        "another process holds that core (runs on the same code gave likelihood-field updates "
+        "of 1.4 to 8.8 ms p50); the 1-thread column shows the kernel without that wait.",
     ]
     return "\n".join(lines)
 

@@ -18,7 +18,7 @@ from scipy import ndimage
 from surveyor.io.map_files import OccupancyMap
 from surveyor.localization import Amcl, AmclOptions, ScanObservation
 from surveyor.localization.sensor_models import cast_rays, prepare_scan
-from tests.room_scans import cast
+from tests.room_scans import cast as _cast
 
 RES = 0.05
 
@@ -72,6 +72,12 @@ def room_scan(
     if rng is not None:
         r = r + noise * rng.standard_normal(beams)
     return ScanObservation(np.zeros(2), 0.0, ang, np.where(np.isfinite(r), r, np.nan), range_max)
+
+
+def cast(pose: np.ndarray, segments: np.ndarray, beams: int, range_max: float):
+    """``room_scans.cast`` without its overflow warnings (rays parallel to a wall)."""
+    with np.errstate(over="ignore"):
+        return _cast(pose, segments, beams, range_max)
 
 
 SEGMENTS = asymmetric_room()

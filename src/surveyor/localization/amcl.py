@@ -17,7 +17,7 @@ Where this differs from nav2: the update test compares the distance travelled wi
 ``update_min_d`` (nav2 compares |Δx| and |Δy| in the odom frame separately, which depends on the
 heading); ``w_slow`` / ``w_fast`` are bias-corrected averages (nav2's start at the first
 update's likelihood, so with α_slow = 0.001 w_slow keeps the value of a poorly initialised first
-update for ~1000 updates), and an injection restarts only ``w_fast`` (from ``w_slow``) where
+update for ~1000 updates), and an injection leaves them as they are (Thrun's Table 8.3) where
 nav2 zeroes both, so that a filter that has settled on a wrong pose keeps injecting.
 """
 
@@ -37,11 +37,11 @@ from surveyor.localization.clusters import best_cluster, clusters
 from surveyor.localization.likelihood_field import build_map_model
 from surveyor.localization.motion_models import sample_motion
 from surveyor.localization.resampling import (
+    RunningAverage,
     effective_sample_size,
     kld_limit,
     random_particle_probability,
     resample,
-    RunningAverage,
 )
 
 
@@ -65,6 +65,10 @@ class AmclStats:
 
 
 class Amcl:
+    """The filter on one map. It starts globally initialised (``set_global``) until
+    ``set_pose`` says where the robot is; ``particles`` (N, 3) and ``weights`` (N,) are in the
+    map frame, ``estimate`` gives the heaviest cluster's mean and covariance."""
+
     def __init__(self, occupancy: OccupancyMap, options: AmclOptions | None = None) -> None:
         self.options = o = options or AmclOptions()
         self.map = build_map_model(occupancy, o.laser_likelihood_max_dist, o.sigma_hit)
@@ -167,12 +171,11 @@ class Amcl:
         )
         self.particles = out.particles
         self.weights = np.full(len(out.particles), 1.0 / len(out.particles))
-        if p_random > 0.0:
-            # nav2 zeroes both averages here, so the next update's likelihood becomes the new
-            # reference: a filter kidnapped onto a wrong pose then sees nothing amiss and
-            # injects no more. Only w_fast restarts (from w_slow): the injection pauses and
-            # resumes while the likelihood stays below its long-term level.
-            self._fast.restart_from(self._slow)
+        # nav2 zeroes w_slow and w_fast after an injection, so the next update's likelihood
+        # becomes the new reference: a filter kidnapped onto a wrong pose then sees nothing
+        # amiss and stops injecting (it recovered in 0 of 10 runs of the kidnap test). Thrun's
+        # Augmented MCL keeps both averages: the injection goes on while the likelihood stays
+        # below its long-term level (8 of 10 recovered within 15 m).
         self.stats.resamples += 1
         self.stats.injected += out.injected
 

@@ -26,13 +26,15 @@ class AmclOptions(BaseModel):
     # would use the (1 - δ) quantile (2.33 for 0.99): a smaller particle count than Fox's.
     pf_z: float = Field(0.99, gt=0.0)
     # Translation (m) the odometry must report since the last filter update before the next.
-    update_min_d: float = Field(0.25, ge=0.0)
+    # nav2's 0.25 m / 0.2 rad save CPU; an update here costs a few ms, so the filter updates
+    # more often and the poses between updates lean less on the odometry.
+    update_min_d: float = Field(0.1, ge=0.0)
     # Rotation (rad) the odometry must report since the last filter update before the next.
-    update_min_a: float = Field(0.2, ge=0.0)
+    update_min_a: float = Field(0.1, ge=0.0)
     # Resample every this many filter updates (count).
     resample_interval: int = Field(1, ge=1)
     # Resample only when the effective sample size falls below half the particle count
-    # (nav2/ROS 1 default false; seed 002 runs with it on).
+    # (ROS 1 amcl's option, off by default there; seed 002 runs with it on).
     selective_resampling: bool = True
     # Decay rate of the slow average of the measurement likelihood (augmented MCL; 1/update).
     # nav2's default is 0 (recovery off); 0.001 / 0.1 are its documented suggestion.

@@ -120,11 +120,6 @@ class RunningAverage:
         self.value = 0.0
         self.warmth = 0.0
 
-    def restart_from(self, other: RunningAverage) -> None:
-        """Take another average's value as if it had always been this one's."""
-        self.value = other.value
-        self.warmth = 1.0
-
 
 __all__ = [
     "Resampled",

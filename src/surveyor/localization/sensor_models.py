@@ -19,6 +19,7 @@ import numpy as np
 from numba import njit, prange
 
 from surveyor.core.arrays import F64
+from surveyor.localization.amcl_options import AmclOptions
 from surveyor.localization.likelihood_field import MapModel
 
 
@@ -59,7 +60,9 @@ def prepare_scan(
     )
 
 
-def likelihood_field(particles: F64, scan: PreparedScan, m: MapModel, z_hit: float, z_rand: float):
+def likelihood_field(
+    particles: F64, scan: PreparedScan, m: MapModel, z_hit: float, z_rand: float
+) -> F64:
     """``p = 1 + Σ pz³`` per particle; max-range beams are skipped (nav2)."""
     use = ~scan.is_max
     r = scan.ranges[use]
@@ -112,10 +115,9 @@ def _likelihood_field(
         out[k] = p
 
 
-def beam(particles: F64, scan: PreparedScan, m: MapModel, o) -> F64:
+def beam(particles: F64, scan: PreparedScan, m: MapModel, o: AmclOptions) -> F64:
     """``p = 1 + Σ pz³`` per particle, each beam's pz the four-part mixture of Thrun's beam
-    model (Table 6.1) as nav2 weighs it, expected ranges ray cast from the sensor (``o``: the
-    AmclOptions)."""
+    model (Table 6.1) as nav2 weighs it, expected ranges ray cast from the sensor."""
     out = np.empty(len(particles))
     _beam(
         np.ascontiguousarray(particles, dtype=np.float64),
