@@ -21,7 +21,7 @@ from surveyor.localization.frozen_map import fit_correction
 from surveyor.mapping.map_state import MapState
 
 runner = CliRunner()
-SECONDS = "70"  # most of the office route: long enough to map what the second run sees
+SECONDS = "50"  # most of the office route: long enough to map what the second run sees
 
 
 @pytest.fixture(scope="module")

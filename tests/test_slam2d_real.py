@@ -37,11 +37,9 @@ def test_fr079_at_the_laser_beats_cartographer_and_refinement_helps(
     the laser too; and the final refinement must improve on the pose graph's trajectory."""
     log = need(data_dir / "slam2d" / "fr079.sort.bag")
     rel = need(data_dir / "slam2d" / "fr079.relations")
-    scores = {}
-    for refine in ("true", "false"):
-        run = mapped_log(log, "--set", f"refinement.enabled={refine}")
-        scores[refine] = _relations(run.out / "scan_poses.tum", rel)
-    refined, graph = scores["true"], scores["false"]
+    run = mapped_log(log)
+    refined = _relations(run.out / "scan_poses.tum", rel)
+    graph = _relations(run.out / "scan_poses_graph.tum", rel)  # the pose graph's, unrefined
     assert refined["missing"] == 0
     assert refined["abs_trans_mean_m"] <= 0.0452, refined  # Cartographer's published 0.0452
     assert refined["abs_trans_mean_m"] < graph["abs_trans_mean_m"] - 0.002, (refined, graph)

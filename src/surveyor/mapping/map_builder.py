@@ -56,6 +56,8 @@ class MapResult:
     stats: dict[str, object]  # counts and timings for the report
     warnings: list[str] = field(default_factory=list)
     skipped: Counter[str] = field(default_factory=Counter)  # messages not used, per reason
+    # The scanner's poses from the pose graph before the refinement (None: no refinement ran).
+    graph_scan_poses: Trajectory | None = None
 
 
 class MapBuilder(LocalSlamStream):
@@ -107,9 +109,12 @@ class MapBuilder(LocalSlamStream):
         g = self.graph
         g.search_unchecked_submaps()
         g.optimize(final=True)
+        graph_scanner = None
         if self.config.refinement.enabled and g.nodes:
             self._phase("trajectory refinement")
-            self._refine()
+            graph = self._graph_poses()
+            graph_scanner = se2.compose(graph, self.scan_mount_poses())
+            self._refine(graph)
         self.final_seconds = time.perf_counter() - t0
         self._phase("rendering the map")
         traj = self.trajectory()
@@ -127,13 +132,14 @@ class MapBuilder(LocalSlamStream):
             self.stats(),
             self.input_warnings(),
             Counter(self.skipped),
+            None if graph_scanner is None else Trajectory.from_se2(traj.stamps, graph_scanner),
         )
 
-    def _refine(self) -> None:
+    def _refine(self, graph_poses: F64) -> None:
         # A node's row is the scan at which the newest node changes.
         rows = np.flatnonzero(np.diff(np.asarray(self.scan_last_node), prepend=-1))
         self.refinement = refine_trajectory(
-            self._graph_poses(), self.scan_hits, rows, self.node_scans, self.config.refinement
+            graph_poses, self.scan_hits, rows, self.node_scans, self.config.refinement
         )
         refined = self.refinement.poses
         for node, row in zip(self.graph.nodes, rows, strict=True):

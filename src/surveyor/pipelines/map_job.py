@@ -130,6 +130,8 @@ def map_log(
     # The scanner's own poses: what benchmarks built from laser poses (the Freiburg relations,
     # CARMEN's FLASER poses) measure; differs from trajectory.tum by the mounting offset.
     products.trajectory(result.scan_poses, "scan_poses.tum")
+    if result.graph_scan_poses is not None:  # what the refinement started from, to compare
+        products.trajectory(result.graph_scan_poses, "scan_poses_graph.tum")
     products.occupancy(result.grid, png=cfg.output.write_png)
     products.arrays(builder.state().to_arrays(), "state.npz")
     warnings = [f"{path}: {w}" for w in result.warnings]
