@@ -241,7 +241,9 @@ def test_global_is_map_to_odom_composed_with_odom(
     np.testing.assert_allclose(composed[:2], glob[:2], atol=1e-9)
     assert _angle(composed[2] - glob[2]) < 1e-9
     # absolute poses consistent with the odometry: map → odom is their offset
-    assert np.hypot(*(m2o[:2] - offset[:2])) < 0.05 and _angle(m2o[2] - offset[2]) < 0.01
+    # (within the absolute poses' own heading noise, 0.05 rad: a robot turning slowly in place
+    # gives the heading little to converge on in 30 steps)
+    assert np.hypot(*(m2o[:2] - offset[:2])) < 0.05 and _angle(m2o[2] - offset[2]) < 0.05
 
 
 def test_map_to_odom_is_taken_at_the_odom_filters_time() -> None:
