@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 DATA   ?= ../shared/data
 
 .PHONY: install demo test lint format bench bench-info bench-slam2d bench-odometry bench-fusion \
-	bench-sensors bench-filters clean
+	bench-sensors bench-filters bench-localization clean
 
 install: $(VENV)/.installed
 
@@ -30,7 +30,8 @@ format: install
 	$(PY) -m ruff format src tests benchmarks
 	$(PY) -m ruff check --fix src tests benchmarks
 
-bench: bench-info bench-slam2d bench-odometry bench-fusion bench-sensors bench-filters
+bench: bench-info bench-slam2d bench-odometry bench-fusion bench-sensors bench-filters \
+	bench-localization
 
 bench-info: install
 	$(PY) benchmarks/bench_info.py --data $(DATA)
@@ -49,6 +50,9 @@ bench-sensors: install
 
 bench-filters: install
 	$(PY) benchmarks/bench_filters.py --data $(DATA)
+
+bench-localization: install
+	$(PY) benchmarks/bench_localization.py
 
 clean:
 	rm -rf $(VENV) demo_out .pytest_cache .ruff_cache
