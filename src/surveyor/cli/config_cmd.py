@@ -10,7 +10,14 @@ from pydantic import BaseModel
 
 from surveyor.cli.common import cli_errors
 from surveyor.core.config import apply_profile, config_keys, load_config
-from surveyor.core.config_docs import config_text, header, profile_data, read_comments, render
+from surveyor.core.config_docs import (
+    config_text,
+    header,
+    profile_data,
+    profile_names,
+    read_comments,
+    render,
+)
 
 app = typer.Typer(no_args_is_help=True)
 
@@ -67,8 +74,6 @@ def keys(job: Annotated[str, typer.Option(help="map or odometry.")] = "map") -> 
 @app.command("profiles")
 def profiles() -> None:
     """List the profiles with what each sets."""
-    from surveyor.core.config_docs import profile_names
-
     with cli_errors():
         for name in profile_names():
             text = config_text(f"profiles/{name}.yaml")

@@ -75,6 +75,8 @@ def register(app: typer.Typer) -> None:
                 progress = rtf_progress(bar, task, digits=1, every=25, description=method)
                 result = localize_log(request, out, progress)
             r = result.report
+            for w in result.warnings:
+                say(f"warning: {w}", style="yellow")
             say(
                 f"{r['scans_localized']} of {r['scans_read']} scans localized ({method}); "
                 f"{r['wall_seconds']:.1f} s wall, {r['real_time_factor']:.1f}x real time"

@@ -173,9 +173,8 @@ class Amcl:
         self.weights = np.full(len(out.particles), 1.0 / len(out.particles))
         # nav2 zeroes w_slow and w_fast after an injection, so the next update's likelihood
         # becomes the new reference: a filter kidnapped onto a wrong pose then sees nothing
-        # amiss and stops injecting (it recovered in 0 of 10 runs of the kidnap test). Thrun's
-        # Augmented MCL keeps both averages: the injection goes on while the likelihood stays
-        # below its long-term level (8 of 10 recovered within 15 m).
+        # amiss and stops injecting. Thrun's Augmented MCL keeps both averages: the injection
+        # goes on while the likelihood stays below its long-term level.
         self.stats.resamples += 1
         self.stats.injected += out.injected
 

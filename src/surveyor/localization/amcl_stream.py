@@ -9,7 +9,7 @@ correction composed with the odometry at the scan's stamp. No I/O here.
 from __future__ import annotations
 
 import time
-from collections import Counter, deque
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +20,7 @@ from surveyor.core.messages import Imu, LaserScan, Odometry, TransformStamped, W
 from surveyor.localization.amcl import Amcl, ScanObservation
 from surveyor.mapping.odometry_input import OdometryInput
 from surveyor.mapping.scan_input import ScanInput
+from surveyor.mapping.scan_queue import NONFINITE_SCAN_STAMP, ScanQueue
 from surveyor.odometry.wheel_params import WheelParams
 
 NO_ODOMETRY = "scan without odometry at its stamp"
@@ -29,7 +30,6 @@ NO_ODOMETRY = "scan without odometry at its stamp"
 CONVERGED_STD = (0.25, 0.25)
 LOST_INJECTED = 0.05
 LOST_STD = 1.0
-NONFINITE_STAMP = "scan with a non-finite stamp"
 
 
 @dataclass
@@ -68,11 +68,10 @@ class AmclStream:
         self.amcl = amcl
         self.odometry = OdometryInput(wheels)
         self.scans = ScanInput(tracking_frame, 0.0, float("inf"), 0.0)
-        self.wait_seconds = wait_seconds
         self.snapshot_every_s = snapshot_every_s
         self.track = AmclTrack()
         self.skipped: Counter[str] = Counter()
-        self._waiting: deque[LaserScan] = deque()
+        self._waiting = ScanQueue(wait_seconds)
         self._map_to_odom: F64 | None = None
         self._covariance: F64 = np.full((3, 3), np.nan)
         self._injected = 0
@@ -83,24 +82,23 @@ class AmclStream:
 
     def add_odometry(self, msg: Odometry | WheelState) -> None:
         self.odometry.add(msg)
-        while self._waiting and self.odometry.last_time >= self._waiting[0].stamp:
-            self._update(self._waiting.popleft())
+        for scan in self._waiting.covered(self.odometry.last_time):
+            self._update(scan)
 
     def add_imu(self, msg: Imu) -> None:
         """IMU messages are not used by AMCL (the odometry carries the motion)."""
 
     def add_scan(self, scan: LaserScan) -> None:
         if not np.isfinite(scan.stamp):
-            self.skipped[NONFINITE_STAMP] += 1
+            self.skipped[NONFINITE_SCAN_STAMP] += 1
             return
-        self._waiting.append(scan)
-        while self._waiting and scan.stamp - self._waiting[0].stamp > self.wait_seconds:
-            self._update(self._waiting.popleft())
+        for ready in self._waiting.push(scan):
+            self._update(ready)
 
     def drain(self) -> None:
         self.odometry.flush()
-        while self._waiting:
-            self._update(self._waiting.popleft())
+        for scan in self._waiting.drain():
+            self._update(scan)
 
     def _update(self, scan: LaserScan) -> None:
         buf = self.odometry.buffer

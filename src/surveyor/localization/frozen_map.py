@@ -86,7 +86,11 @@ class FrozenMapLocalizer(LocalSlamStream):
         self.scan_corrections: list[F64 | None] = []  # per scan, None before the first fix
         self.constraints = 0
         self.searches = 0
-        self.fixed_at: float | None = None if initial_pose is None else float("-inf")
+        self.fixed_at: float | None = None  # stamp of the global search's fix (--global only)
+        # Spread of the constraints about the fitted correction (x, y, yaw), per scan: the
+        # covariance a localization pose is published with (None until three constraints).
+        self.spread: F64 | None = None
+        self.scan_spreads: list[F64 | None] = []
 
     def on_local_result(self, res: LocalResult) -> None:
         if res.inserted_into and len(res.matched_points):
@@ -102,6 +106,7 @@ class FrozenMapLocalizer(LocalSlamStream):
                 self.options.max_step_rotation,
             )
         self.scan_corrections.append(None if self.correction is None else self.correction.copy())
+        self.scan_spreads.append(self.spread)
 
     def _constrain(self, res: LocalResult) -> None:
         assert self.correction is not None
@@ -117,6 +122,7 @@ class FrozenMapLocalizer(LocalSlamStream):
                 self._window.append((res.local_pose.copy(), found[0]))
         if self._window:
             self.target = fit_correction(self._window)
+            self.spread = residual_covariance(self._window, self.target)
 
     def _match_frozen(self, k: int, points: F64, guess: F64 | None) -> tuple[F64, float] | None:
         """The node's map pose and the match score against frozen submap ``k`` (None: no
@@ -186,6 +192,17 @@ def fit_correction(pairs: deque[tuple[F64, F64]] | list[tuple[F64, F64]]) -> F64
     )
     t = np.mean(mapped[:, :2] - rotated, axis=0)
     return np.array([t[0], t[1], th])
+
+
+def residual_covariance(pairs: deque[tuple[F64, F64]], correction: F64) -> F64 | None:
+    """Covariance (3, 3) of the measured map poses about the corrected local poses."""
+    if len(pairs) < 3:
+        return None
+    local = np.array([p[0] for p in pairs])
+    mapped = np.array([p[1] for p in pairs])
+    d = mapped - se2.compose(correction, local)
+    d[:, 2] = np.arctan2(np.sin(d[:, 2]), np.cos(d[:, 2]))
+    return np.cov(d, rowvar=False)
 
 
 def _step_toward(current: F64, target: F64, max_t: float, max_r: float) -> F64:

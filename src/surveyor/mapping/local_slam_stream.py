@@ -13,7 +13,7 @@ No I/O here.
 
 from __future__ import annotations
 
-from collections import Counter, deque
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -27,13 +27,12 @@ from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.odometry_input import OdometryInput
 from surveyor.mapping.odometry_lag import OdometryLagTracker
 from surveyor.mapping.scan_input import ScanFilter, ScanInput
+from surveyor.mapping.scan_queue import NONFINITE_SCAN_STAMP, ScanQueue
 from surveyor.odometry.pose_extrapolator import PoseExtrapolator
 from surveyor.odometry.wheel_params import WheelParams
 
 ScanProgress = Callable[[int, float], None]  # scans done, log seconds since the first scan
 PhaseProgress = Callable[[str], None]  # the name of the phase starting
-
-NONFINITE_SCAN_STAMP = "scan with a non-finite stamp"
 
 
 @dataclass
@@ -81,7 +80,7 @@ class LocalSlamStream:
                 buffer.time_offset = float(c.odometry_time_offset)
         self.progress = progress
         self.skipped: Counter[str] = Counter()
-        self._waiting: deque[LaserScan] = deque()
+        self._waiting = ScanQueue(c.odometry_wait_seconds)
         self._first_stamp: float | None = None
         # Per scan, in the order matched:
         self.scan_stamps: list[float] = []
@@ -118,24 +117,22 @@ class LocalSlamStream:
         if self.odometry is None:
             self._match(scan)
             return
-        self._waiting.append(scan)
-        wait = self.config.input.odometry_wait_seconds
-        while self._waiting and scan.stamp - self._waiting[0].stamp > wait:
-            self._match(self._waiting.popleft())
+        for ready in self._waiting.push(scan):
+            self._match(ready)
 
     def drain(self) -> None:
         """Match the scans still waiting for odometry or accumulating (the end of the log)."""
         if self.odometry is not None:
             self.odometry.flush()
-        while self._waiting:
-            self._match(self._waiting.popleft())
+        for scan in self._waiting.drain():
+            self._match(scan)
         for res in self.local.flush():
             self._record(res)
 
     def _release_covered(self) -> None:
         assert self.odometry is not None
-        while self._waiting and self.odometry.last_time >= self._waiting[0].stamp:
-            self._match(self._waiting.popleft())
+        for scan in self._waiting.covered(self.odometry.last_time):
+            self._match(scan)
 
     # --- local SLAM -----------------------------------------------------------------------
 

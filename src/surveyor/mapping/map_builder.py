@@ -22,7 +22,6 @@ from surveyor.core import se2
 from surveyor.core.arrays import F64
 from surveyor.core.trajectory import Trajectory
 from surveyor.mapping.local_slam_stream import (
-    NONFINITE_SCAN_STAMP,
     LocalSlamStream,
     MapInputs,
     PhaseProgress,
@@ -39,7 +38,6 @@ from surveyor.mapping.trajectory_refinement import RefinementResult, refine_traj
 from surveyor.sensors.scan_points import RangeData
 
 __all__ = [
-    "NONFINITE_SCAN_STAMP",
     "MapBuilder",
     "MapInputs",
     "MapResult",
@@ -198,7 +196,6 @@ class MapBuilder(LocalSlamStream):
         """What the report says of the SLAM run (counts, timings, estimates)."""
         g = self.graph
         out = self.input_stats()
-        gravity = out.pop("gravity_alignment")
         out.update(
             {
                 "nodes": len(g.nodes),
@@ -212,7 +209,6 @@ class MapBuilder(LocalSlamStream):
                 "final_optimization_seconds": self.final_seconds,
                 "refinement": _refinement_stats(self.refinement),
                 "odometry_constraints_gated": g.odometry_constraints_gated,
-                "gravity_alignment": gravity,
             }
         )
         return out

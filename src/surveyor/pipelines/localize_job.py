@@ -38,10 +38,9 @@ from surveyor.mapping.map_state import MapState
 from surveyor.odometry.fusion_config import FusionConfig
 from surveyor.odometry.fusion_run import FusionResult, fuse_messages
 from surveyor.odometry.fusion_topics import FusionTopics
-from surveyor.odometry.wheel_params import WheelParams
 from surveyor.pipelines.localize_products import odometry_trajectory, write_localization_products
 from surveyor.pipelines.log_source import LogSource, time_window
-from surveyor.pipelines.map_job import feed, pick_scan_topic, pick_topics
+from surveyor.pipelines.map_job import feed, map_inputs, pick_scan_topic, pick_topics
 from surveyor.pipelines.products import Products
 from surveyor.pipelines.profiles import AUTO, ScanStampProperties, choose_map_profile, with_profile
 from surveyor.sensors.stamp_quality import burst_fraction
@@ -140,8 +139,7 @@ def localize_log(
         if topics.odometry is None:
             raise InputError(str(request.log), "no odometry topic: localization needs odometry")
         total = src.count(scan)
-        wheels = cfg.input.wheels or WheelParams.of_reader(src.reader) if topics.wheels else None
-        runner = _make_runner(request, known, cfg, topics, wheels, progress, total)
+        runner = _make_runner(request, known, cfg, map_inputs(cfg, src, topics), progress, total)
         odometry: list[tuple[str, Message]] = []
         stream = _keep_odometry(
             time_window(src.stream(cfg.sensors, topics.streamed()), request.start, request.end),
@@ -155,7 +153,8 @@ def localize_log(
     if len(stamps_s) == 0:
         raise InputError(str(request.log), f"no scans on {scan} could be localized")
     traj = Trajectory.from_se2(stamps_s, poses)
-    fused = _fuse(odometry, topics.odometry, "WheelState" if topics.wheels else "Odometry", traj)
+    kind = "WheelState" if topics.wheels else "Odometry"
+    fused, warnings = _fuse(odometry, topics.odometry, kind, traj, str(request.log))
     wall = time.perf_counter() - wall0
     report = {
         "input": str(request.log),
@@ -167,6 +166,7 @@ def localize_log(
         "global": request.global_,
         "profile": choice.name,
         "profile_reasons": choice.reasons,
+        "profile_keys": choice.changed,
         "scan_topic": scan,
         "odom_topic": topics.odometry,
         "scans_read": scans_read,
@@ -175,33 +175,27 @@ def localize_log(
         "problems": read_report.problems[:20],
         **extra,
         "fusion": _fusion_report(fused),
+        "warnings": warnings,
         "log_seconds": float(stamps_s[-1] - stamps_s[0]) if len(stamps_s) > 1 else 0.0,
         "wall_seconds": wall,
     }
     report["real_time_factor"] = report["log_seconds"] / wall if wall > 0 else None
     odom_traj = odometry_trajectory(odometry)
     write_localization_products(products, known.occupancy, traj, fused, runner, odom_traj, report)
-    return LocalizationResult(traj, fused.fused_global if fused else None, report)
+    return LocalizationResult(traj, fused.fused_global if fused else None, report, warnings)
 
 
 def _make_runner(
     request: LocalizationInput,
     known: LocalizedMap,
     cfg: MapConfig,
-    topics: Any,
-    wheels: WheelParams | None,
+    inputs: MapInputs,
     progress: Progress | None,
     total: int,
 ) -> AmclStream | FrozenMapLocalizer:
     scan_progress = None if progress is None else (lambda done, sec: progress(done, total, sec))
     if request.method == "frozen":
         assert known.state is not None
-        inputs = MapInputs(
-            odometry=True,
-            wheels=wheels,
-            fuse_imu=topics.fused_imu is not None,
-            level_with_imu=topics.gravity_imu is not None,
-        )
         initial = None if request.global_ else request.initial_pose
         return FrozenMapLocalizer(cfg, inputs, known.state, request.frozen, initial, scan_progress)
     amcl = Amcl(known.occupancy, request.amcl)
@@ -210,7 +204,8 @@ def _make_runner(
     else:
         assert request.initial_pose is not None
         amcl.set_pose(request.initial_pose)
-    return AmclStream(amcl, cfg.input.tracking_frame, wheels, cfg.input.odometry_wait_seconds)
+    wait = cfg.input.odometry_wait_seconds
+    return AmclStream(amcl, cfg.input.tracking_frame, inputs.wheels, wait)
 
 
 def _keep_odometry(
@@ -243,11 +238,10 @@ def _collect(runner: AmclStream | FrozenMapLocalizer) -> tuple[F64, F64, dict[st
 
 
 def _fuse(
-    odometry: list[tuple[str, Message]], topic: str, kind: str, traj: Trajectory
-) -> FusionResult | None:
-    """The wheel odometry and the localization poses through the global EKF and its gate."""
-    if not odometry:
-        return None
+    odometry: list[tuple[str, Message]], topic: str, kind: str, traj: Trajectory, log: str
+) -> tuple[FusionResult | None, list[str]]:
+    """The wheel odometry and the localization poses through the global EKF and its gate; a
+    warning instead when the odometry gives the filter nothing to run on."""
     poses = traj.se2()
     located = [
         (
@@ -257,12 +251,11 @@ def _fuse(
         for t, p in zip(traj.stamps, poses, strict=True)
     ]
     merged = sorted(odometry + located, key=lambda m: m[1].stamp)  # type: ignore[arg-type, return-value]
-    cfg = FusionConfig()
     topics = FusionTopics(odom=topic, odom_kind=kind, imu=None, gps=None, pose=LOCALIZATION_TOPIC)
     try:
-        return fuse_messages(merged, topics, cfg)
-    except InputError:
-        return None
+        return fuse_messages(merged, topics, FusionConfig()), []
+    except InputError as e:
+        return None, [f"{log}: no fused trajectory: {e.what}"]
 
 
 def _fusion_report(fused: FusionResult | None) -> dict[str, Any] | None:

@@ -91,7 +91,7 @@ def _write_mcap(
                 occupancy.grid, occupancy.resolution, occupancy.origin, float(stamps[0])
             ),
         )
-        covs = _covariances(runner, len(stamps))
+        covs = _covariances(runner)
         for t, p, c in zip(stamps, poses, covs, strict=True):
             w.write("/amcl_pose", PoseWithCovarianceStamped(float(t), "map", p, c))
         if isinstance(runner, AmclStream):
@@ -102,10 +102,13 @@ def _write_mcap(
     products.record("run.mcap")
 
 
-def _covariances(runner: Runner, n: int) -> list[F64]:
+def _covariances(runner: Runner) -> list[F64]:
+    """Per pose: AMCL's particle covariance, or the frozen method's constraint spread (NaN
+    before it has three constraints: not known)."""
     if isinstance(runner, AmclStream):
         return list(runner.track.covariances)
-    return [np.diag([1e-4, 1e-4, 1e-4])] * n
+    unknown = np.full((3, 3), np.nan)
+    return [unknown if c is None else c for c in runner.scan_spreads]
 
 
 def _transforms(stamps: F64, poses: F64, odometry: Trajectory | None) -> list[TransformStamped]:

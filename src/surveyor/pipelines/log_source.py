@@ -23,6 +23,7 @@ from surveyor.sensors.sensor_pipeline import (
     PrescanResult,
     SensorOptions,
     SensorPipeline,
+    offset_seconds,
     plan_stream,
 )
 
@@ -63,10 +64,6 @@ def _topic_infos(reader: LogReader) -> list[TopicInfo]:
         return []
 
 
-def _seconds(offsets: Mapping[str, ClockOffset | float]) -> dict[str, float]:
-    return {t: (o.seconds if isinstance(o, ClockOffset) else float(o)) for t, o in offsets.items()}
-
-
 class MergedLog:
     """One reader per topic, merged by corrected stamp: ``timed_messages()`` like a reader.
 
@@ -82,7 +79,7 @@ class MergedLog:
     ) -> None:
         self._open = open_reader
         self.topics = sorted(topics)
-        self._offsets = _seconds(offsets)
+        self._offsets = offset_seconds(offsets)
         self._readers: list[LogReader] = []
 
     @property

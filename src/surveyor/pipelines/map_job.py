@@ -114,7 +114,7 @@ def map_log(
         total = src.count(topics.scan)
         builder = MapBuilder(
             cfg,
-            _inputs(cfg, src, topics, scan_filter(cfg.sensors)),
+            map_inputs(cfg, src, topics, scan_filter(cfg.sensors)),
             None if progress is None else (lambda done, sec: progress(done, total, sec)),
             on_phase,
         )
@@ -155,9 +155,11 @@ def map_log(
     return MappingResult(result.trajectory, report, warnings, choice)
 
 
-def _inputs(
-    cfg: MapConfig, src: LogSource, topics: MapTopics, filters: ScanFilter | None
+def map_inputs(
+    cfg: MapConfig, src: LogSource, topics: MapTopics, filters: ScanFilter | None = None
 ) -> MapInputs:
+    """What the builder gets from the log: odometry, the wheel geometry, IMU fusion and
+    leveling, the scan filters."""
     wheels = None
     if topics.wheels or topics.fused_imu is not None:
         wheels = cfg.input.wheels or WheelParams.of_reader(src.reader)

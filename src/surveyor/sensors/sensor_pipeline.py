@@ -105,7 +105,8 @@ class SensorReport:
         }
 
 
-def _seconds(offsets: Mapping[str, ClockOffset | float]) -> dict[str, float]:
+def offset_seconds(offsets: Mapping[str, ClockOffset | float]) -> dict[str, float]:
+    """Per topic, the clock offset in seconds (estimates or given numbers alike)."""
     return {t: (o.seconds if isinstance(o, ClockOffset) else float(o)) for t, o in offsets.items()}
 
 
@@ -122,7 +123,7 @@ class SensorPipeline:
         """``(topic, message)`` in stamp order; counts land in :attr:`report` as it goes."""
         opt = self.options
         rep = self.report
-        offs = _seconds(offsets or {})
+        offs = offset_seconds(offsets or {})
         if offsets:
             rep.clock_offsets = {
                 t: o if isinstance(o, ClockOffset) else ClockOffset(float(o), "given", 1.0)
