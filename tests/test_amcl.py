@@ -3,7 +3,7 @@ resampling, KLD particle count and clusters.
 
 The robot drives an ellipse through the room of ``test_sensor_models`` (10 × 7 m, boxes, a
 pillar, a cut corner); a scan every 5 cm of travel, so the filter runs every update_min_d =
-0.25 m. Odometry: the true increments with 2 % noise on each component.
+0.1 m. Odometry: the true increments with 2 % noise on each component.
 """
 
 from __future__ import annotations
@@ -52,14 +52,15 @@ def odometry(steps: list[np.ndarray], start: np.ndarray, rng: np.random.Generato
 
 def drive(amcl: Amcl, truth: np.ndarray, odom: list, rng: np.random.Generator) -> np.ndarray:
     """Rows (distance travelled, position error, |yaw error|, w_fast / w_slow, injected so
-    far) after each filter update."""
+    far, lost) after each filter update."""
     rows = []
     for k in range(len(truth)):
         if amcl.update(odom[k], room_scan(truth[k], SEGMENTS, rng)):
             est, _ = amcl.estimate()
             e = se2.between(truth[k], est)
             ratio = amcl.w_fast / amcl.w_slow if amcl.w_slow > 0 else np.nan
-            rows.append((k * STEP, math.hypot(e[0], e[1]), abs(e[2]), ratio, amcl.stats.injected))
+            err = math.hypot(e[0], e[1])
+            rows.append((k * STEP, err, abs(e[2]), ratio, amcl.stats.injected, amcl.lost))
     return np.array(rows)
 
 
@@ -89,7 +90,7 @@ def test_global_localization_converges_within_10m_for_9_of_10_seeds() -> None:
         rng = np.random.default_rng(200 + seed)
         amcl = Amcl(MAP, AmclOptions(seed=seed))
         amcl.set_global()
-        assert len(amcl.particles) == 2000
+        assert len(amcl.particles) == amcl.global_count
         rows = drive(amcl, truth, odometry(_steps(truth), truth[0], rng), rng)
         last_bad = rows[rows[:, 1] >= 0.2, 0]
         converged += bool(rows[-1, 1] < 0.2 and (len(last_bad) == 0 or last_bad[-1] < 9.0))
@@ -127,10 +128,43 @@ def test_kidnapped_robot_injects_random_particles_and_recovers_within_15m() -> N
         # the likelihood falls: w_fast drops below w_slow, and random particles come in
         assert np.nanmin(soon[:, 3]) < min(1.0, np.nanmin(before[:, 3])) - 0.03
         assert soon[-1, 4] - before[-1, 4] > 50
+        assert not before[:, 5].any()  # never lost while tracking
+        assert soon[:, 5].any() or soon[-1, 1] < 0.2  # knew it was lost, or already back
         assert after[-1, 0] - i * STEP >= 14.5  # the last filter update
         bad = after[after[:, 1] >= 0.2, 0] - i * STEP
         recovered += bool(after[-1, 1] < 0.2 and (len(bad) == 0 or bad[-1] < 15.0))
     assert recovered >= 4
+
+
+def test_the_global_count_follows_the_free_area() -> None:
+    free_m2 = len(Amcl(MAP).map.free_cells) * MAP.resolution**2
+    dense = Amcl(MAP, AmclOptions(global_particles_per_m2=100.0))
+    assert dense.global_count == round(100.0 * free_m2) > 2000
+    assert len(dense.particles) == dense.global_count
+    assert Amcl(MAP, AmclOptions(global_particles_per_m2=1.0)).global_count == 2000  # ≥ max
+    capped = Amcl(MAP, AmclOptions(global_particles_per_m2=100.0, global_max_particles=2500))
+    assert capped.global_count == 2500
+
+
+def test_the_global_bound_holds_until_the_cloud_gathers_and_while_lost() -> None:
+    """A global start keeps more than max_particles until the KLD count first drops below
+    max_particles; from then on the bound is max_particles, unless the filter is lost."""
+    truth = ellipse_path(10.0)
+    rng = np.random.default_rng(7)
+    amcl = Amcl(MAP, AmclOptions(global_particles_per_m2=200.0, seed=1))
+    amcl.set_global()
+    odom = odometry(_steps(truth), truth[0], rng)
+    counts = []
+    for k in range(len(truth)):
+        if amcl.update(odom[k], room_scan(truth[k], SEGMENTS, rng)):
+            counts.append((len(amcl.particles), amcl.lost))
+    n = np.array([c for c, _ in counts])
+    assert n[0] == amcl.global_count > 2000
+    gathered = int(np.argmax(n < 2000))
+    assert gathered > 0
+    lost_after = [lost for _, lost in counts[gathered:]]
+    assert not any(lost_after)  # tracking: never lost here
+    assert n[gathered:].max() <= 2000
 
 
 def test_small_motion_does_nothing_and_the_first_call_weighs() -> None:

@@ -18,7 +18,9 @@ Where this differs from nav2: the update test compares the distance travelled wi
 heading); ``w_slow`` / ``w_fast`` are bias-corrected averages (nav2's start at the first
 update's likelihood, so with α_slow = 0.001 w_slow keeps the value of a poorly initialised first
 update for ~1000 updates), and an injection leaves them as they are (Thrun's Table 8.3) where
-nav2 zeroes both, so that a filter that has settled on a wrong pose keeps injecting.
+nav2 zeroes both, so that a filter that has settled on a wrong pose keeps injecting; a global
+initialisation spreads ``global_particles_per_m2`` over the free space (nav2: max_particles
+whatever the map's size, which leaves a large map's true pose without a particle near it).
 """
 
 from __future__ import annotations
@@ -73,8 +75,17 @@ class Amcl:
         self.options = o = options or AmclOptions()
         self.map = build_map_model(occupancy, o.laser_likelihood_max_dist, o.sigma_hit)
         self.rng = np.random.default_rng(o.seed)
-        ks = np.arange(o.max_particles + 1)
-        self._limits = kld_limit(ks, o.pf_err, o.pf_z, o.min_particles, o.max_particles)
+        self._limits = kld_limit(
+            np.arange(o.max_particles + 1), o.pf_err, o.pf_z, o.min_particles, o.max_particles
+        )
+        free_m2 = len(self.map.free_cells) * self.map.resolution**2
+        self.global_count = max(
+            o.max_particles, min(o.global_max_particles, round(o.global_particles_per_m2 * free_m2))
+        )
+        self._global_limits = kld_limit(
+            np.arange(self.global_count + 1), o.pf_err, o.pf_z, o.min_particles, self.global_count
+        )
+        self._in_global_phase = False
         self.particles: F64 = np.zeros((0, 3))
         self.weights: F64 = np.zeros(0)
         self._slow = RunningAverage(o.recovery_alpha_slow)
@@ -96,8 +107,10 @@ class Amcl:
         self._reset(parts)
 
     def set_global(self) -> None:
-        """max_particles uniform over the free space, headings uniform (global localization)."""
-        self._reset(self.map.random_free_poses(self.options.max_particles, self.rng))
+        """``global_count`` particles uniform over the free space, headings uniform (global
+        localization); the KLD bound stays that count until the cloud has gathered."""
+        self._reset(self.map.random_free_poses(self.global_count, self.rng))
+        self._in_global_phase = self.global_count > self.options.max_particles
 
     def _reset(self, particles: F64) -> None:
         self.particles = np.ascontiguousarray(particles)
@@ -106,6 +119,7 @@ class Amcl:
         self._fast.reset()
         self._odom = None
         self._resample_count = 0
+        self._in_global_phase = False
 
     # --- the filter -----------------------------------------------------------------------
     def update(self, odom_pose: F64, scan: ScanObservation) -> bool:
@@ -166,9 +180,11 @@ class Amcl:
             self.weights,
             p_random,
             lambda k: self.map.random_free_poses(k, self.rng),
-            self._limits,
+            self._global_limits if self._in_global_phase or self.lost else self._limits,
             self.rng,
         )
+        if len(out.particles) < self.options.max_particles:
+            self._in_global_phase = False
         self.particles = out.particles
         self.weights = np.full(len(out.particles), 1.0 / len(out.particles))
         # nav2 zeroes w_slow and w_fast after an injection, so the next update's likelihood
@@ -195,6 +211,16 @@ class Amcl:
     @property
     def w_fast(self) -> float:
         return self._fast.value
+
+    @property
+    def fit_drop(self) -> float:
+        """max(0, 1 - w_fast / w_slow): the probability of a random particle at resampling."""
+        return random_particle_probability(self.w_slow, self.w_fast)
+
+    @property
+    def lost(self) -> bool:
+        """The recent fit has dropped by more than ``lost_fit_drop``."""
+        return self.fit_drop > self.options.lost_fit_drop
 
     @property
     def effective_sample_size(self) -> float:

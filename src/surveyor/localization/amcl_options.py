@@ -42,6 +42,20 @@ class AmclOptions(BaseModel):
     # Decay rate of the fast average; random particles are injected with probability
     # max(0, 1 - w_fast / w_slow) (1/update).
     recovery_alpha_fast: float = Field(0.1, ge=0.0, le=1.0)
+    # Particles per m² of the map's free space in a global initialisation: 50 puts about 4
+    # particles within 0.5 m and 20° of any pose. nav2 spreads max_particles, whatever the
+    # map's size (1/m²).
+    global_particles_per_m2: float = Field(50.0, ge=0.0)
+    # Most particles of a global initialisation (count). The count is the density times the
+    # free area, at least max_particles; it stays the KLD bound until the KLD count first
+    # falls below max_particles (the cloud has gathered), then max_particles is.
+    global_max_particles: int = Field(100_000, ge=1)
+    # The filter counts as lost while its fit drop 1 - w_fast / w_slow exceeds this: the
+    # recent scans fit 30 % worse than the long-term level (unmapped obstacles and people
+    # stay below it, a kidnapping passes it within about a metre). While lost, the KLD bound
+    # is the global count, so the random particles cover the map as densely as a global
+    # initialisation (dimensionless).
+    lost_fit_drop: float = Field(0.3, gt=0.0, le=1.0)
     # Seed of the filter's random numbers (same seed, same inputs: same particles).
     seed: int = 0
 

@@ -25,10 +25,11 @@ from surveyor.odometry.wheel_params import WheelParams
 
 NO_ODOMETRY = "scan without odometry at its stamp"
 # The filter counts as converged when its estimate's position and heading standard deviations are
-# below these (m, rad), and as lost when, once converged, an update injects more than
-# LOST_INJECTED of its particles at random or the position spread exceeds LOST_STD.
+# below these (m, rad); as lost when, once converged, the filter says so (its fit drop above
+# AmclOptions.lost_fit_drop) or the position spread exceeds LOST_STD (m); and as recovered when
+# converged again with the fit drop below half of lost_fit_drop (hysteresis: one bad scan among
+# people is no lost-and-found pair).
 CONVERGED_STD = (0.25, 0.25)
-LOST_INJECTED = 0.05
 LOST_STD = 1.0
 
 
@@ -49,6 +50,9 @@ class AmclTrack:
     update_stamps: list[float] = field(default_factory=list)
     update_ms: list[float] = field(default_factory=list)
     particle_counts: list[int] = field(default_factory=list)
+    # 1 - w_fast / w_slow after each filter update (≥ 0): how far the recent fit of the scans
+    # has dropped below its long-term level; augmented MCL's random-particle probability
+    fit_drop: list[float] = field(default_factory=list)
     snapshots: list[ParticleSnapshot] = field(default_factory=list)
     mounts: list[F64] = field(default_factory=list)
     odometry: list[F64] = field(default_factory=list)  # odom pose of base_link, per scan
@@ -74,7 +78,6 @@ class AmclStream:
         self._waiting = ScanQueue(wait_seconds)
         self._map_to_odom: F64 | None = None
         self._covariance: F64 = np.full((3, 3), np.nan)
-        self._injected = 0
         self._state = "searching"  # or "tracking", after convergence
 
     def add_transform(self, msg: TransformStamped) -> None:
@@ -128,6 +131,7 @@ class AmclStream:
             t.update_ms.append(1000.0 * (time.perf_counter() - t0))
             t.update_stamps.append(scan.stamp)
             t.particle_counts.append(len(self.amcl.particles))
+            t.fit_drop.append(self.amcl.fit_drop)
             self._maybe_snapshot(scan.stamp)
             self._watch(scan.stamp)
         self.track.stamps.append(scan.stamp)
@@ -141,21 +145,18 @@ class AmclStream:
         cov = self._covariance
         std_xy = float(np.sqrt(max(cov[0, 0] + cov[1, 1], 0.0)))
         std_yaw = float(np.sqrt(max(cov[2, 2], 0.0)))
-        injected = self.amcl.stats.injected - self._injected
-        self._injected = self.amcl.stats.injected
         converged = std_xy < CONVERGED_STD[0] and std_yaw < CONVERGED_STD[1]
+        calm = self.amcl.fit_drop < 0.5 * self.amcl.options.lost_fit_drop
         t = self.track
-        if self._state == "searching" and converged:
+        if self._state == "searching" and converged and (calm or t.converged_at is None):
             self._state = "tracking"
             if t.converged_at is None:
                 t.converged_at = stamp
             else:
                 t.events.append({"event": "recovered", "stamp": stamp})
-        elif self._state == "tracking":
-            n = max(len(self.amcl.particles), 1)
-            if injected > LOST_INJECTED * n or std_xy > LOST_STD:
-                self._state = "searching"
-                t.events.append({"event": "lost", "stamp": stamp})
+        elif self._state == "tracking" and (self.amcl.lost or std_xy > LOST_STD):
+            self._state = "searching"
+            t.events.append({"event": "lost", "stamp": stamp})
 
     def _maybe_snapshot(self, stamp: float) -> None:
         snaps = self.track.snapshots

@@ -230,7 +230,11 @@ def _collect(runner: AmclStream | FrozenMapLocalizer) -> tuple[F64, F64, dict[st
             "updates": len(ms),
             "update_ms_p50": float(np.percentile(ms, 50)) if len(ms) else None,
             "update_ms_p95": float(np.percentile(ms, 95)) if len(ms) else None,
-            "particles": {"stamps": t.update_stamps, "counts": t.particle_counts},
+            "particles": {
+                "stamps": t.update_stamps,
+                "counts": t.particle_counts,
+                "fit_drop": t.fit_drop,
+            },
             **runner.amcl_events(),
         }
     }
