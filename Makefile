@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 DATA   ?= ../shared/data
 
 .PHONY: install demo test lint format bench bench-info bench-slam2d bench-odometry bench-fusion \
-	bench-sensors bench-filters bench-localization bench-localize-logs clean
+	bench-sensors bench-filters bench-localization bench-localize-logs bench-localize-sim clean
 
 install: $(VENV)/.installed
 
@@ -31,7 +31,7 @@ format: install
 	$(PY) -m ruff check --fix src tests benchmarks
 
 bench: bench-info bench-slam2d bench-odometry bench-fusion bench-sensors bench-filters \
-	bench-localization bench-localize-logs
+	bench-localization bench-localize-logs bench-localize-sim
 
 bench-info: install
 	$(PY) benchmarks/bench_info.py --data $(DATA)
@@ -53,6 +53,9 @@ bench-filters: install
 
 bench-localization: install
 	$(PY) benchmarks/bench_localization.py
+
+bench-localize-sim: install
+	$(PY) benchmarks/bench_localize_sim.py
 
 bench-localize-logs: install
 	$(PY) benchmarks/bench_localize_logs.py --data $(DATA)

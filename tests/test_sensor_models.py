@@ -188,3 +188,17 @@ def test_rays_leaving_the_map_or_starting_blocked() -> None:
     free = OccupancyMap(np.zeros((40, 40), dtype=np.float32), 0.05)
     open_map = Amcl(free, AmclOptions()).map
     assert cast_rays(open_map, np.array([[1.0, 1.0]]), np.array([0.3]), 5.0)[0] == 5.0
+
+
+def test_unknown_cells_can_score_as_uninformative() -> None:
+    """By default an endpoint on an unknown cell scores by its distance to the nearest wall
+    (nav2); ``unknown_cell_hit`` gives every unknown cell that one value instead."""
+    grid = np.zeros((40, 40), dtype=np.float32)
+    grid[:, 20] = 1.0  # a wall
+    grid[:, 30:] = np.nan  # unknown beyond x = 1.5 m
+    occ = OccupancyMap(grid, 0.05)
+    nav2 = Amcl(occ).map.hit_field
+    flat = Amcl(occ, AmclOptions(unknown_cell_hit=0.6)).map.hit_field
+    assert np.all(nav2[:, 35:] < 0.01)  # 0.25 m and more from the wall: little
+    assert np.all(flat[:, 30:] == np.float32(0.6))
+    assert np.array_equal(flat[:, :30], nav2[:, :30])  # known cells unchanged

@@ -73,7 +73,9 @@ class Amcl:
 
     def __init__(self, occupancy: OccupancyMap, options: AmclOptions | None = None) -> None:
         self.options = o = options or AmclOptions()
-        self.map = build_map_model(occupancy, o.laser_likelihood_max_dist, o.sigma_hit)
+        self.map = build_map_model(
+            occupancy, o.laser_likelihood_max_dist, o.sigma_hit, o.unknown_cell_hit
+        )
         self.rng = np.random.default_rng(o.seed)
         self._limits = kld_limit(
             np.arange(o.max_particles + 1), o.pf_err, o.pf_z, o.min_particles, o.max_particles

@@ -78,6 +78,9 @@ class AmclOptions(BaseModel):
     lambda_short: float = Field(0.1, gt=0.0)
     # Distance to the nearest obstacle beyond which the likelihood field is flat (m).
     laser_likelihood_max_dist: float = Field(2.0, gt=0.0)
+    # The hit field on unknown cells (dimensionless, 0..1; None: from the distance to the
+    # nearest occupied cell, as nav2).
+    unknown_cell_hit: float | None = Field(None, ge=0.0, le=1.0)
     # Longest range used (m); <= 0: the scan's own range_max.
     laser_max_range: float = 100.0
     # Shortest range used (m); <= 0: the scan's own range_min. Shorter readings count as

@@ -72,8 +72,11 @@ class MapModel:
         return self.to_world(np.column_stack([local, yaw]))
 
 
-def build_map_model(occupancy: OccupancyMap, max_dist: float, sigma_hit: float) -> MapModel:
-    """Classify the cells and precompute the distance fields (``scipy`` EDT, exact)."""
+def build_map_model(
+    occupancy: OccupancyMap, max_dist: float, sigma_hit: float, unknown_hit: float | None = None
+) -> MapModel:
+    """Classify the cells and precompute the distance fields (``scipy`` EDT, exact).
+    ``unknown_hit``: the hit field on unknown cells (None: from the distance, as nav2)."""
     g = occupancy.grid
     known = np.isfinite(g)
     occupied = known & (g > OCCUPIED_THRESH)
@@ -82,6 +85,8 @@ def build_map_model(occupancy: OccupancyMap, max_dist: float, sigma_hit: float) 
     d = distance_transform_edt(~occupied) * res if occupied.any() else np.full(g.shape, np.inf)
     distance = np.minimum(d, max_dist).astype(np.float32)
     hit_field = np.exp(-(distance.astype(np.float64) ** 2) / (2.0 * sigma_hit**2))
+    if unknown_hit is not None:
+        hit_field[~known] = unknown_hit
     clearance = distance_transform_edt(free) if (~free).any() else np.full(g.shape, 255.0)
     iy, ix = np.nonzero(free)
     return MapModel(
