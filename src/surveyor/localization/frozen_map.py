@@ -48,8 +48,7 @@ class FrozenMapOptions(BaseModel):
     max_distance: float = Field(15.0, gt=0.0)
     # Constraints of the last this many nodes fit the map ← local correction.
     window_nodes: int = Field(20, ge=1)
-    # Per scan, the output pose moves toward the fitted correction's pose by at most this much
-    # beyond the local SLAM motion (m, rad): the output bends, it does not jump.
+    # The output's correction moves toward the fit by at most this much per scan (m, rad).
     max_step_translation: float = Field(0.02, gt=0.0)
     max_step_rotation: float = Field(math.radians(0.5), gt=0.0)
 
@@ -100,10 +99,9 @@ class FrozenMapLocalizer(LocalSlamStream):
             else:
                 self._constrain(res)
         if self.correction is not None and self.target is not None:
-            self.correction = step_toward(
+            self.correction = _step_toward(
                 self.correction,
                 self.target,
-                res.local_pose,
                 self.options.max_step_translation,
                 self.options.max_step_rotation,
             )
@@ -207,18 +205,13 @@ def residual_covariance(pairs: deque[tuple[F64, F64]], correction: F64) -> F64 |
     return np.cov(d, rowvar=False)
 
 
-def step_toward(current: F64, target: F64, local: F64, max_t: float, max_r: float) -> F64:
-    """The map ← local correction moved from ``current`` toward ``target`` so that the robot's
-    output pose (the correction applied to its ``local`` pose) moves by at most ``max_t`` and
-    turns by at most ``max_r``. Stepping the correction itself would pivot about the local
-    frame's origin: 0.5° of it moves a robot 30 m from that origin by 0.26 m."""
-    now, goal = se2.compose(current, local), se2.compose(target, local)
-    d = goal[:2] - now[:2]
+def _step_toward(current: F64, target: F64, max_t: float, max_r: float) -> F64:
+    d = target[:2] - current[:2]
     n = float(np.hypot(d[0], d[1]))
-    xy = now[:2] + (d if n <= max_t else d * (max_t / n))
-    dr = math.remainder(float(goal[2] - now[2]), 2 * math.pi)
-    th = math.remainder(now[2] + max(-max_r, min(max_r, dr)), 2 * math.pi)
-    return se2.compose(np.array([xy[0], xy[1], th]), se2.inverse(local))
+    xy = current[:2] + (d if n <= max_t else d * (max_t / n))
+    dr = math.remainder(float(target[2] - current[2]), 2 * math.pi)
+    th = current[2] + max(-max_r, min(max_r, dr))
+    return np.array([xy[0], xy[1], math.remainder(th, 2 * math.pi)])
 
 
 def _grid_centre(s: FrozenSubmap) -> F64:
