@@ -176,11 +176,10 @@ class Amcl:
         n = len(self.particles)
         if self.options.selective_resampling and effective_sample_size(self.weights) >= n / 2:
             return
-        p_random = random_particle_probability(self.w_slow, self.w_fast)
         out = resample(
             self.particles,
             self.weights,
-            p_random,
+            self.fit_drop,
             lambda k: self.map.random_free_poses(k, self.rng),
             self._global_limits if self._in_global_phase or self.lost else self._limits,
             self.rng,

@@ -61,7 +61,7 @@ class Rep105Fusion:
     interval since the previous one (a pose delta, or the WheelOdometer's twist) is fused at
     the interval's start, before the inputs that fall inside it, so the interval is predicted
     with its own velocity; fusing it at its end would apply each interval's velocity to the
-    next one, and with irregular stamps (pose-only odometry such as aces's) the heading error
+    next one, and with irregular stamps (pose-only odometry at 0.06-0.33 s) the heading error
     random-walks, taking the filter far from the very wheel odometry it fused. A twist sampled
     at the message's stamp (a robot's own
     odometry) is fused at that stamp (``input.wheel_timing``).

@@ -225,8 +225,8 @@ def _receive_offset(st: _Stats, ref: _Stats, zero_s: float) -> ClockOffset:
     detail = f"median(stamp - receive) {st.d_median:+.6f} s, spread {spread * 1e3:.2f} ms"
     offset = ref.d_median - st.d_median
     # Below this the difference is the stamps' float rounding (0.24 us at 1e9 s), not a clock;
-    # shifting by it would reorder stamps that were equal (intel's scans and odometry), and
-    # SLAM follows that order.
+    # shifting by it would reorder stamps that were equal (a scan and the odometry stamped with
+    # it), and SLAM follows that order.
     if abs(offset) <= zero_s:
         offset = 0.0
     return ClockOffset(offset, "receive", conf, detail=detail)

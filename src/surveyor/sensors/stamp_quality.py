@@ -10,7 +10,7 @@ def burst_fraction(stamps: ArrayLike, ratio: float = 0.2) -> float:
     """Share of consecutive gaps shorter than ``ratio`` × the median gap.
 
     A sensor stamped at capture time has steady gaps (near 0). Logs stamped at *delivery* time
-    (e.g. intel.sort.bag) come in bursts, many stamps a small fraction of the median period
+    come in bursts, many stamps a small fraction of the median period
     apart, and any velocity or interpolation derived from such stamps is wrong.
     """
     t = np.sort(np.asarray(stamps, dtype=np.float64))

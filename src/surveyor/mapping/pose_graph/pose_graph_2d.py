@@ -69,7 +69,7 @@ class PoseGraphOptions(BaseModel):
     local_slam_pose_translation_weight: float = 1e5
     local_slam_pose_rotation_weight: float = 1e5
     odometry_translation_weight: float = 1e5
-    # Wheel-odometry heading is the weaker half (slip, fr079's reversing): weighted 1e3, well
+    # Wheel-odometry heading is the weaker half (wheel slip, reversing): weighted 1e3, well
     # below Cartographer's 1e5, so local SLAM's heading wins where the two disagree.
     odometry_rotation_weight: float = 1e3
     # An odometry constraint whose motion disagrees with local SLAM's by more than this is left
