@@ -9,7 +9,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from surveyor.core import se2
@@ -230,6 +230,11 @@ def test_gps_starts_the_global_filter_once_the_track_spreads() -> None:
 def test_global_is_map_to_odom_composed_with_odom(
     x: float, y: float, yaw: float, v: float, w: float, stop: int
 ) -> None:
+    # A twist inside the rest band (noise.zero_speed_threshold / zero_yaw_rate_threshold)
+    # is a parked robot by design: the odom filter holds still and map → odom takes up the
+    # turn. The property is about a robot that moves.
+    rest = FusionConfig().noise
+    assume(abs(v) >= rest.zero_speed_threshold or abs(w) >= rest.zero_yaw_rate_threshold)
     offset = np.array([x, y, yaw])
     f = _fusion()
     _run(f, _drive(stop, v, w), _every_second(offset))
