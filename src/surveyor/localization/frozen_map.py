@@ -4,10 +4,13 @@ Local SLAM runs as in mapping, in its own local frame, so consecutive poses stay
 local SLAM makes them. Each scan that local SLAM inserts (a node) is also matched against the
 frozen submaps of the saved map near its estimated pose — branch and bound in a window, then
 least squares, as loop closures are found — and each match is a constraint: where the node sits
-in the map. The map ← local correction is fitted to the constraints of the last few nodes, and
-the correction the output uses moves toward that fit by at most a step per scan: when local
-SLAM drifts or a match corrects it, the trajectory bends, it does not jump (Cartographer's pure
-localization jumps on each optimization: cartographer#1624, #1664).
+in the map. A Kalman filter on the map ← local correction
+(:mod:`surveyor.localization.correction_filter`) fuses them: local SLAM's drift widens it, each
+match that passes its chi-squared gate narrows it, and a match that local SLAM's drift cannot
+explain (the same corridor a metre further along) is rejected. The correction the output uses
+moves toward the filter's by at most a step per scan: when local SLAM drifts or a match
+corrects it, the trajectory bends, it does not jump (Cartographer's pure localization jumps on
+each optimization: cartographer#1624, #1664).
 
 Without an initial pose (global localization) the first nodes are searched over every frozen
 submap, at any heading; the first match above ``global_min_score`` sets the correction, and the
@@ -17,13 +20,14 @@ scans before it get their poses from it too.
 from __future__ import annotations
 
 import math
-from collections import deque
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from surveyor.core import se2
 from surveyor.core.arrays import F64
+from surveyor.localization.correction_filter import CorrectionFilter, CorrectionFilterOptions
+from surveyor.localization.match_information import match_covariance, match_information
 from surveyor.mapping.local_slam_stream import LocalSlamStream, MapInputs, ScanProgress
 from surveyor.mapping.local_trajectory_builder import LocalResult
 from surveyor.mapping.map_config import MapConfig
@@ -46,9 +50,10 @@ class FrozenMapOptions(BaseModel):
     # Frozen submaps matched per node, nearest first, within max_distance (m) of the node.
     submaps_per_node: int = Field(2, ge=1)
     max_distance: float = Field(15.0, gt=0.0)
-    # Constraints of the last this many nodes fit the map ← local correction.
-    window_nodes: int = Field(20, ge=1)
-    # The output's correction moves toward the fit by at most this much per scan (m, rad).
+    # The Kalman filter on the map ← local correction that fuses the matches.
+    correction_filter: CorrectionFilterOptions = Field(default_factory=CorrectionFilterOptions)
+    # Per scan, the output pose moves toward the filter's pose by at most this much beyond
+    # the local SLAM motion (m, rad): the output bends, it does not jump.
     max_step_translation: float = Field(0.02, gt=0.0)
     max_step_rotation: float = Field(math.radians(0.5), gt=0.0)
 
@@ -82,13 +87,13 @@ class FrozenMapLocalizer(LocalSlamStream):
             None if initial_pose is None else np.asarray(initial_pose, float)
         )
         self.target: F64 | None = None if self.correction is None else self.correction.copy()
-        self._window: deque[tuple[F64, F64]] = deque(maxlen=o.window_nodes)
+        self.filter: CorrectionFilter | None = None
         self.scan_corrections: list[F64 | None] = []  # per scan, None before the first fix
         self.constraints = 0
         self.searches = 0
         self.fixed_at: float | None = None  # stamp of the global search's fix (--global only)
-        # Spread of the constraints about the fitted correction (x, y, yaw), per scan: the
-        # covariance a localization pose is published with (None until three constraints).
+        # The filter's covariance of the robot's map pose (x, y, yaw), per scan: the covariance
+        # a localization pose is published with (None before the first fix).
         self.spread: F64 | None = None
         self.scan_spreads: list[F64 | None] = []
 
@@ -99,9 +104,10 @@ class FrozenMapLocalizer(LocalSlamStream):
             else:
                 self._constrain(res)
         if self.correction is not None and self.target is not None:
-            self.correction = _step_toward(
+            self.correction = step_toward(
                 self.correction,
                 self.target,
+                res.local_pose,
                 self.options.max_step_translation,
                 self.options.max_step_rotation,
             )
@@ -109,9 +115,20 @@ class FrozenMapLocalizer(LocalSlamStream):
         self.scan_spreads.append(self.spread)
 
     def _constrain(self, res: LocalResult) -> None:
-        assert self.correction is not None
-        guess = se2.compose(self.correction, res.local_pose)
+        assert self.correction is not None and self.target is not None
         o = self.options
+        if self.filter is None:
+            fo = o.correction_filter
+            self.filter = CorrectionFilter(
+                fo,
+                self.target,
+                res.local_pose,
+                fo.initial_sigma_translation,
+                fo.initial_sigma_rotation,
+            )
+        f = self.filter
+        f.predict(res.local_pose)
+        guess = se2.compose(f.x, res.local_pose)
         near = np.argsort(np.hypot(*(self._centres - guess[:2]).T))[: o.submaps_per_node]
         for k in near:
             if np.hypot(*(self._centres[k] - guess[:2])) > o.max_distance:
@@ -119,14 +136,16 @@ class FrozenMapLocalizer(LocalSlamStream):
             found = self._match_frozen(int(k), res.matched_points, guess)
             if found is not None:
                 self.constraints += 1
-                self._window.append((res.local_pose.copy(), found[0]))
-        if self._window:
-            self.target = fit_correction(self._window)
-            self.spread = residual_covariance(self._window, self.target)
+                f.update(res.local_pose, found[0], found[2])
+        self.target = f.x.copy()
+        self.spread = f.robot_covariance(res.local_pose)
 
-    def _match_frozen(self, k: int, points: F64, guess: F64 | None) -> tuple[F64, float] | None:
-        """The node's map pose and the match score against frozen submap ``k`` (None: no
-        match); without a guess, anywhere on the submap at any heading."""
+    def _match_frozen(
+        self, k: int, points: F64, guess: F64 | None
+    ) -> tuple[F64, float, F64] | None:
+        """The node's map pose, the match score and the pose's covariance (map frame) against
+        frozen submap ``k`` (None: no match); without a guess, anywhere on the submap at any
+        heading."""
         s = self.frozen[k]
         self.searches += 1
         if guess is None:
@@ -139,7 +158,16 @@ class FrozenMapLocalizer(LocalSlamStream):
             m = self.matcher.match(k, s, points, relative_guess, window=window)
         if m is None:
             return None
-        return se2.compose(s.global_pose, m.relative), m.score
+        in_grid = se2.compose(s.local_pose, m.relative)
+        fo = self.options.correction_filter
+        cov = match_covariance(
+            match_information(s.grid, points, in_grid),
+            float(self._grid_to_map[k][2]),
+            fo.match_sigma_translation,
+            fo.match_sigma_rotation,
+            fo.match_max_sigma_translation,
+        )
+        return se2.compose(s.global_pose, m.relative), m.score, cov
 
     def _global_search(self, res: LocalResult) -> None:
         best: tuple[float, F64] | None = None
@@ -151,7 +179,15 @@ class FrozenMapLocalizer(LocalSlamStream):
             return
         self.correction = se2.compose(best[1], se2.inverse(res.local_pose))
         self.target = self.correction.copy()
-        self._window.append((res.local_pose.copy(), best[1]))
+        fo = self.options.correction_filter
+        self.filter = CorrectionFilter(
+            fo,
+            self.correction,
+            res.local_pose,
+            2.0 * fo.match_sigma_translation,
+            2.0 * fo.match_sigma_rotation,
+        )
+        self.spread = self.filter.robot_covariance(res.local_pose)
         self.constraints += 1
         self.fixed_at = res.stamp
 
@@ -172,46 +208,27 @@ class FrozenMapLocalizer(LocalSlamStream):
                 "frozen_submaps": len(self.frozen),
                 "frozen_searches": self.searches,
                 "frozen_constraints": self.constraints,
+                "constraints_accepted": 0 if self.filter is None else self.filter.accepted,
+                "constraints_rejected": 0 if self.filter is None else self.filter.rejected,
+                "filter_resets": 0 if self.filter is None else self.filter.resets,
                 "fixed_at": self.fixed_at,
             }
         )
         return out
 
 
-def fit_correction(pairs: deque[tuple[F64, F64]] | list[tuple[F64, F64]]) -> F64:
-    """The map ← local transform C that best maps each local pose onto its measured map pose:
-    its rotation the circular mean of the measured minus local headings, its translation the
-    least-squares one for that rotation."""
-    local = np.array([p[0] for p in pairs])
-    mapped = np.array([p[1] for p in pairs])
-    dth = np.arctan2(np.sin(mapped[:, 2] - local[:, 2]), np.cos(mapped[:, 2] - local[:, 2]))
-    th = math.atan2(float(np.mean(np.sin(dth))), float(np.mean(np.cos(dth))))
-    c, s = math.cos(th), math.sin(th)
-    rotated = np.column_stack(
-        [c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1]]
-    )
-    t = np.mean(mapped[:, :2] - rotated, axis=0)
-    return np.array([t[0], t[1], th])
-
-
-def residual_covariance(pairs: deque[tuple[F64, F64]], correction: F64) -> F64 | None:
-    """Covariance (3, 3) of the measured map poses about the corrected local poses."""
-    if len(pairs) < 3:
-        return None
-    local = np.array([p[0] for p in pairs])
-    mapped = np.array([p[1] for p in pairs])
-    d = mapped - se2.compose(correction, local)
-    d[:, 2] = np.arctan2(np.sin(d[:, 2]), np.cos(d[:, 2]))
-    return np.cov(d, rowvar=False)
-
-
-def _step_toward(current: F64, target: F64, max_t: float, max_r: float) -> F64:
-    d = target[:2] - current[:2]
+def step_toward(current: F64, target: F64, local: F64, max_t: float, max_r: float) -> F64:
+    """The map ← local correction moved from ``current`` toward ``target`` so that the robot's
+    output pose (the correction applied to its ``local`` pose) moves by at most ``max_t`` and
+    turns by at most ``max_r``. Stepping the correction's own parameters would pivot about the
+    local frame's origin: 0.5° of it moves a robot 30 m from that origin by 0.26 m."""
+    now, goal = se2.compose(current, local), se2.compose(target, local)
+    d = goal[:2] - now[:2]
     n = float(np.hypot(d[0], d[1]))
-    xy = current[:2] + (d if n <= max_t else d * (max_t / n))
-    dr = math.remainder(float(target[2] - current[2]), 2 * math.pi)
-    th = current[2] + max(-max_r, min(max_r, dr))
-    return np.array([xy[0], xy[1], math.remainder(th, 2 * math.pi)])
+    xy = now[:2] + (d if n <= max_t else d * (max_t / n))
+    dr = math.remainder(float(goal[2] - now[2]), 2 * math.pi)
+    th = math.remainder(now[2] + max(-max_r, min(max_r, dr)), 2 * math.pi)
+    return se2.compose(np.array([xy[0], xy[1], th]), se2.inverse(local))
 
 
 def _grid_centre(s: FrozenSubmap) -> F64:
