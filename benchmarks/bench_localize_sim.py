@@ -30,7 +30,7 @@ from results_file import write_section
 from surveyor.core import se2
 from surveyor.core.se3 import se3_to_se2
 from surveyor.io.tum import read_tum
-from surveyor.localization.frozen_map import fit_correction
+from surveyor.localization.correction_filter import fit_correction
 
 SECTION = "## Localization in the simulated office (bench-localize-sim)"
 SURVEYOR = [sys.executable, "-m", "surveyor.cli.main"]

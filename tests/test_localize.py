@@ -18,7 +18,7 @@ from surveyor.core.errors import InputError
 from surveyor.core.se3 import se3_to_se2
 from surveyor.io.state_file import read_arrays, write_arrays
 from surveyor.io.tum import read_tum
-from surveyor.localization.frozen_map import fit_correction
+from surveyor.localization.correction_filter import fit_correction
 from surveyor.mapping.map_state import MapState
 
 runner = CliRunner()
