@@ -79,11 +79,25 @@ def test_localizes_another_run_with_unmapped_obstacles(
 ) -> None:
     out = tmp_path / method
     args = ["localize", str(runs["map"]), str(runs["s2"]), "-o", str(out), "--quiet"]
-    r = runner.invoke(app, [*args, "--method", method, "--initial-pose", "0,0,0"])
+    # An option of the method through --set, recorded in the report.
+    key, value = {
+        "frozen": ("correction_filter.gate_probability", 0.995),
+        "amcl": ("max_particles", 2500),
+    }[method]
+    r = runner.invoke(
+        app, [*args, "--method", method, "--initial-pose", "0,0,0", f"--set={key}={value}"]
+    )
     assert r.exit_code == 0, r.output
     ate, heading = _errors(runs, out / "trajectory.tum")
     assert ate <= 0.05 and heading <= 1.0, (ate, heading)
     report = json.loads((out / "report.json").read_text())
+    recorded = report["options"]
+    for part in key.split("."):
+        recorded = recorded[part]
+    assert recorded == value
+    if method == "frozen":
+        f = report["frozen"]
+        assert f["constraints_accepted"] > 0.5 * f["frozen_constraints"]
     assert report["scans_localized"] == report["scans_read"]
     gate = report["fusion"]["gate"]["pose"]
     assert gate["accepted"] > 0.9 * report["scans_localized"]

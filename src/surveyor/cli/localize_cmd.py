@@ -12,6 +12,7 @@ from surveyor.cli.common import cli_errors, job_progress, log_input, rtf_progres
 from surveyor.core.config import load_config
 from surveyor.core.errors import ConfigError
 from surveyor.localization.amcl_options import AmclOptions
+from surveyor.localization.frozen_map import FrozenMapOptions
 from surveyor.pipelines.localize_job import LocalizationInput, localize_log
 
 
@@ -43,7 +44,11 @@ def register(app: typer.Typer) -> None:
         method: Annotated[str, typer.Option(help="amcl or frozen (the saved SLAM map).")] = "amcl",
         set_: Annotated[
             list[str] | None,
-            typer.Option("--set", help="AMCL option key=value (repeat for several)."),
+            typer.Option(
+                "--set",
+                help="An option of the method, key=value (AMCL's, or the frozen method's, "
+                "e.g. correction_filter.gate_probability=0.999); repeat for several.",
+            ),
         ] = None,
         start: Annotated[
             float | None, typer.Option(help="Use the log from this many seconds after its start.")
@@ -60,13 +65,15 @@ def register(app: typer.Typer) -> None:
                 raise ConfigError(f"--method {method!r}: amcl or frozen")
             if (initial_pose is None) == (not global_):
                 raise ConfigError("give either --initial-pose x,y,yaw or --global")
+            overrides = list(set_ or [])
             request = LocalizationInput(
                 map_path,
                 log_input(log),
                 method,  # type: ignore[arg-type]
                 None if initial_pose is None else parse_pose(initial_pose),
                 global_,
-                load_config(AmclOptions, None, list(set_ or [])),
+                load_config(AmclOptions, None, overrides if method == "amcl" else []),
+                load_config(FrozenMapOptions, None, overrides if method == "frozen" else []),
                 start=start,
                 end=end,
             )

@@ -164,6 +164,8 @@ def localize_log(
         if request.initial_pose is None
         else list(map(float, request.initial_pose)),
         "global": request.global_,
+        # The method's effective options, so a run can be repeated (`--set key=value`).
+        "options": (request.amcl if request.method == "amcl" else request.frozen).model_dump(),
         "profile": choice.name,
         "profile_reasons": choice.reasons,
         "profile_keys": choice.changed,
