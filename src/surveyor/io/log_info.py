@@ -327,13 +327,32 @@ def _overall(info: LogInfo) -> None:
     info.start = min(t.first_stamp for t in timed if t.first_stamp is not None)
     info.end = max(t.last_stamp for t in timed if t.last_stamp is not None)
     info.duration_s = info.end - info.start
-    firsts = sorted(t.first_stamp for t in timed if t.first_stamp is not None)
-    ref = firsts[(len(firsts) - 1) // 2]
+    by_first = sorted(timed, key=lambda t: t.first_stamp or 0.0)
+    median = by_first[(len(by_first) - 1) // 2]
+    assert median.first_stamp is not None
     for t in timed:
         assert t.first_stamp is not None
-        off = t.first_stamp - ref
-        if abs(off) > CLOCK_TOLERANCE_S:
+        off = t.first_stamp - median.first_stamp
+        if abs(off) > CLOCK_TOLERANCE_S and not _one_clock(info, t, median):
             t.clock_offset_s = off
+
+
+def _one_clock(info: LogInfo, t: TopicStats, ref: TopicStats) -> bool:
+    """Without informative receive times (CARMEN and rover logs have none; a log whose
+    receive span is its header span, e.g. one ``surveyor preprocess`` wrote, tells nothing
+    more) a topic that starts apart from the others but covers at least half of the same
+    time span is on their clock: what ``preprocess --sync auto`` concludes (and then leaves
+    the stamps alone), so there is nothing to suggest."""
+    if info.log_start is not None and info.log_end is not None:
+        assert info.start is not None and info.end is not None
+        moved = max(abs(info.log_start - info.start), abs(info.log_end - info.end))
+        if moved > CLOCK_TOLERANCE_S:
+            return False  # receive times: the sync estimates the offset from them
+    first, last = t.first_stamp or 0.0, t.last_stamp or 0.0
+    r_first, r_last = ref.first_stamp or 0.0, ref.last_stamp or 0.0
+    overlap = min(last, r_last) - max(first, r_first)
+    shorter = min(last - first, r_last - r_first)
+    return shorter > 0 and overlap >= 0.5 * shorter
 
 
 def _problem_lines(info: LogInfo) -> list[str]:
