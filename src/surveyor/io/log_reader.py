@@ -50,8 +50,7 @@ def open_log(path: str | Path, **options: object) -> LogReader:
 
     Options a format does not know are ignored, so callers can pass one set for any log."""
     p = Path(path)
-    if not p.exists():
-        raise InputError(str(p), "no such file or directory")
+    _check_input(p)
     name = p.name.lower()
     if name.endswith((".log", ".log.gz", ".clf", ".clf.gz", ".carmen", ".carmen.gz")):
         from surveyor.io.carmen import CarmenReader
@@ -63,7 +62,46 @@ def open_log(path: str | Path, **options: object) -> LogReader:
         return RoverDatReader(p, **_accepted(RoverDatReader, options))  # type: ignore[arg-type]
     from surveyor.io.rosbag import RosbagReader
 
+    _check_bag_header(p)
     return RosbagReader(p, **_accepted(RosbagReader, options))  # type: ignore[arg-type]
+
+
+_MAGICS = (b"#ROSBAG V2.0", b"\x89MCAP", b"SQLite format 3")
+_NAMES = "ROS 1 bag, ROS 2 bag, MCAP or CARMEN log"
+
+
+def _check_input(p: Path) -> None:
+    """What is not a log at all, said plainly (before a reader's own puzzled message)."""
+    if not p.exists():
+        raise InputError(str(p), "no such file or directory")
+    if p.is_dir():
+        if not (p / "metadata.yaml").exists():
+            raise InputError(
+                str(p), "is a directory, not a log (a ROS 2 bag folder holds metadata.yaml)"
+            )
+        return
+    if p.stat().st_size == 0:
+        raise InputError(str(p), "empty file")
+
+
+def _check_bag_header(p: Path) -> None:
+    """A file for the bag reader must start like a ROS 1 bag, an MCAP or an sqlite3 bag."""
+    if p.is_dir() or p.name == "metadata.yaml":  # a ROS 2 bag folder, or its metadata file
+        return
+    with p.open("rb") as f:
+        head = f.read(16)
+    if not head.startswith(_MAGICS):
+        raise InputError(
+            str(p),
+            f"not a {_NAMES} (unrecognised content; CARMEN logs are read by their name: "
+            "*.log, *.clf or *.carmen, optionally .gz)",
+        )
+
+
+def topic_list(topics: list[TopicInfo]) -> str:
+    """``topics in the log: /scan [LaserScan], /x [?]`` for an error about a topic."""
+    there = ", ".join(f"{t.name} [{t.kind or '?'}]" for t in topics)
+    return "topics in the log: " + (there or "none")
 
 
 def timed_messages(

@@ -9,7 +9,7 @@ import numpy as np
 from surveyor.core.errors import InputError
 from surveyor.core.messages import Odometry, PoseStamped
 from surveyor.core.trajectory import Trajectory
-from surveyor.io.log_reader import open_log
+from surveyor.io.log_reader import open_log, topic_list
 
 POSE_KINDS = ("Odometry", "PoseStamped")
 
@@ -23,9 +23,13 @@ def trajectory_from_topic(path: str | Path, topic: str | None = None) -> Traject
                 (n for n, k in kinds.items() if k == "PoseStamped"), None
             )
             if topic is None:
-                raise InputError(str(path), "no Odometry or PoseStamped topic")
+                there = topic_list(log.topics())
+                raise InputError(str(path), f"no Odometry or PoseStamped topic ({there})")
         elif kinds.get(topic) not in POSE_KINDS:
-            raise InputError(str(path), f"topic {topic!r} is not an Odometry/PoseStamped topic")
+            there = topic_list(log.topics())
+            raise InputError(
+                str(path), f"topic {topic!r} is not an Odometry/PoseStamped topic ({there})"
+            )
         stamps, pos, quat = [], [], []
         for _, msg in log.messages([topic]):
             if isinstance(msg, Odometry | PoseStamped):

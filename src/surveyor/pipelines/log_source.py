@@ -10,13 +10,15 @@ stamp (:class:`MergedLog`), so the dispatcher only sees the disorder within a to
 from __future__ import annotations
 
 import heapq
+from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from surveyor.core.errors import InputError
 from surveyor.core.messages import EchoMode, Message
-from surveyor.io.log_reader import LogReader, TopicInfo, open_log, timed_messages
+from surveyor.io.log_reader import LogReader, TopicInfo, open_log, timed_messages, topic_list
 from surveyor.io.read_report import ReadReport
 from surveyor.sensors.clock_sync import ClockOffset, SampleCollector
 from surveyor.sensors.sensor_pipeline import (
@@ -174,13 +176,23 @@ class LogSource:
         """``wanted`` when it is a ``kind`` topic (else an error naming the ones there are);
         with no ``wanted``, the first ``kind`` topic, or None when the log has none."""
         if wanted is not None:
-            if self.kinds.get(wanted) != kind:
-                there = ", ".join(n for n, k in self.kinds.items() if k == kind) or "none"
+            if wanted not in self.kinds:
                 raise InputError(
-                    str(self.path), f"topic {wanted!r} is not a {kind} topic ({kind}: {there})"
+                    str(self.path), f"topic {wanted!r} is not in the log ({self.topic_list})"
+                )
+            if self.kinds[wanted] != kind:
+                held = self.kinds[wanted] or "unsupported"
+                raise InputError(
+                    str(self.path),
+                    f"topic {wanted!r} holds {held} messages, not {kind} ({self.topic_list})",
                 )
             return wanted
         return next((n for n, k in self.kinds.items() if k == kind), None)
+
+    @property
+    def topic_list(self) -> str:
+        """``topics in the log: /a [LaserScan], ...``, for errors about topics."""
+        return topic_list(self.infos)
 
     def topics_of(self, kind: str) -> list[str]:
         return [n for n, k in self.kinds.items() if k == kind]
@@ -191,7 +203,20 @@ class LogSource:
 
     def stamps(self, topic: str) -> list[float]:
         """Every header stamp on ``topic`` (an extra pass over that topic alone)."""
-        return [m.stamp for _, m in self.reader.messages([topic])]
+        with self._side_pass():
+            return [m.stamp for _, m in self.reader.messages([topic])]
+
+    @contextmanager
+    def _side_pass(self) -> Iterator[None]:
+        """A pass before the stream: what the reader counts in it (read, skipped, problems)
+        is forgotten, so the report counts each message once (a damaged record met in three
+        passes is one record lost, not three)."""
+        rep = self.reader.report
+        read, skipped, problems = Counter(rep.read), Counter(rep.skipped), list(rep.problems)
+        try:
+            yield
+        finally:
+            rep.read, rep.skipped, rep.problems = read, skipped, problems
 
     def stream(self, options: SensorOptions, topics: list[str]) -> Iterator[tuple[str, Message]]:
         """``(topic, message)`` of ``topics`` through the sensors layer, in stamp order. Every
@@ -199,7 +224,8 @@ class LogSource:
         self.sensors = SensorPipeline(
             options.resolved(self.kinds).model_copy(update={"topics": topics})
         )
-        pre = prescan_log(self.reader, self.sensors.options.model_copy(update={"topics": None}))
+        with self._side_pass():
+            pre = prescan_log(self.reader, self.sensors.options.model_copy(update={"topics": None}))
         source: Iterable[Timed]
         if any(pre.late.get(t, 0) for t in topics):
             self.merged = MergedLog(

@@ -33,6 +33,7 @@ from surveyor.pipelines.profiles import (
     choose_map_profile,
     with_profile,
 )
+from surveyor.pipelines.read_loss import read_loss
 from surveyor.pipelines.scan_filters import scan_filter
 from surveyor.sensors.stamp_quality import burst_fraction
 
@@ -68,7 +69,7 @@ def pick_scan_topic(src: LogSource, cfg: MapConfig) -> str:
     """The LaserScan topic to map: the configured one, else the first."""
     scan = src.pick("LaserScan", cfg.input.scan_topic)
     if scan is None:
-        raise InputError(str(src.path), "no LaserScan topic to map")
+        raise InputError(str(src.path), f"no LaserScan topic to map ({src.topic_list})")
     return scan
 
 
@@ -104,7 +105,8 @@ def map_log(
     products = Products(out_dir)
     with LogSource(path, echo=cfg.input.echo) as src:
         scan = pick_scan_topic(src, cfg)
-        stamps = ScanStampProperties(scan, burst_fraction(src.stamps(scan)))
+        scan_stamps = src.stamps(scan)
+        stamps = ScanStampProperties(scan, burst_fraction(scan_stamps))
         choice = choose_map_profile(profile, stamps, cfg.input.burst_threshold)
         cfg = with_profile(cfg, choice)  # before the other topics: the profile may drop some
         topics = pick_topics(src, cfg, scan)
@@ -123,6 +125,7 @@ def map_log(
         scans_read = feed(builder, window, topics.scan)
         builder.drain()
         read_report, sensor_report = src.read_report, src.sensor_report
+        loss = read_loss(read_report, topics.scan, scan_stamps, src.count(topics.scan))
     if not builder.scan_stamps:
         raise InputError(str(path), f"no usable scans on {topics.scan}")
     result = builder.finish()
@@ -135,6 +138,8 @@ def map_log(
     products.occupancy(result.grid, png=cfg.output.write_png)
     products.arrays(builder.state().to_arrays(), "state.npz")
     warnings = [f"{path}: {w}" for w in result.warnings]
+    if loss:
+        warnings.insert(0, f"{path}: damaged log: {loss}")
     repairs = repair_summary(sensor_report)
     if repairs:
         warnings.append(f"{path}: sensor repairs: {repairs}")
@@ -144,6 +149,7 @@ def map_log(
     report.update(
         messages_skipped=dict(read_report.skipped),
         problems=read_report.problems[:20],
+        read_loss=loss,
         clock_offsets=sensor_report["clock_offsets"],
         dropped=sensor_report["dropped"],
         reordered=sensor_report["reordered"],

@@ -57,7 +57,9 @@ def fuse_log(
     with LogSource(path) as src:
         topics = detect_topics(src.infos, cfg, str(path))
         if (require_gps or cfg.fuse.gps) and topics.gps is None:
-            raise InputError(str(path), "no NavSatFix topic to compare with or fuse")
+            raise InputError(
+                str(path), f"no NavSatFix topic to compare with or fuse ({src.topic_list})"
+            )
         expected = sum(max(src.count(t), 0) for t in topics.used())
         stream = src.reader.messages(topics.used())
         try:
