@@ -1,5 +1,8 @@
 """What every sub-command shares: one-line error reporting, exit codes, literal printing, the
-``surveyor sim`` folder as input, and the progress bar with its callbacks."""
+``surveyor sim`` folder as input, and the progress bar with its callbacks.
+
+Only light modules are imported here and at the top of the command modules: ``surveyor
+--help`` must not pay for numpy, scipy or numba (the commands import their jobs when run)."""
 
 from __future__ import annotations
 
@@ -7,15 +10,28 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 from rich.text import Text
 
-from surveyor.core.errors import SurveyorError
+from surveyor.core.errors import InputError, SurveyorError
 
-console = Console(stderr=True)
+if TYPE_CHECKING:
+    from rich.progress import Progress, Task, TaskID
+
+WIDE = 240  # the width of a console that is not a terminal (a pipe, a file): never wrap at 80
+SET_HELP = "Override a config value, KEY.PATH=VALUE; repeat for several."
+
+
+def make_console(stderr: bool = False) -> Console:
+    """A console that wraps at the terminal's width, or not at all (``WIDE``) in a pipe."""
+    out = Console(stderr=stderr, highlight=False)
+    return out if out.is_terminal else Console(stderr=stderr, highlight=False, width=WIDE)
+
+
+console = make_console(stderr=True)
 
 
 def say(
@@ -48,20 +64,66 @@ def log_input(log: Path) -> Path:
     return log
 
 
+def out_folder(out: Path) -> Path:
+    """``out`` as an output folder: an error naming it when it is an existing file."""
+    if out.exists() and not out.is_dir():
+        raise InputError(str(out), "the output path is a file, not a folder")
+    return out
+
+
+@contextmanager
+def interrupted(out: Path, started: float, what: str) -> Iterator[None]:
+    """Ctrl-C: one line saying so and what the output folder holds, exit code 130."""
+    try:
+        yield
+    except (KeyboardInterrupt, ImportError) as e:
+        if isinstance(e, ImportError) and not isinstance(e.__cause__, KeyboardInterrupt):
+            raise  # (Ctrl-C inside an extension module's import surfaces as an ImportError)
+        kept = sorted(p.name for p in out.iterdir()) if out.is_dir() else []
+        held = f"{out} holds {', '.join(kept)}" if kept else f"nothing was written to {out}"
+        elapsed = time.perf_counter() - started
+        say(f"interrupted after {elapsed:.1f} s: {what}; {held}", style="red")
+        raise typer.Exit(130) from None
+
+
 def job_progress(label: str, unit: str, quiet: bool) -> Progress:
     """The bar of a long job over a log: its phase (the task's description), done/total
-    ``unit`` and a live real-time factor (update with ``description=`` and ``rtf=``)."""
+    ``unit`` (just done while the total is unknown) and a live real-time factor (update
+    with ``description=`` and ``rtf=``). A phase of unknown length pulses and shows no count."""
+    from rich.progress import BarColumn, Progress, ProgressColumn, TextColumn, TimeElapsedColumn
+
+    class CountColumn(ProgressColumn):
+        def render(self, task: Task) -> Text:
+            done = int(task.completed)
+            if task.total is None:
+                return Text(f"{done} {unit}" if done else "")
+            return Text(f"{done}/{int(task.total)} {unit}")
+
     return Progress(
         TextColumn(f"[bold]{label}"),
         TextColumn("{task.description}", markup=False),
         BarColumn(),
-        TextColumn("{task.completed}/{task.total} " + unit),
+        CountColumn(),
         TextColumn("{task.fields[rtf]}"),
         TimeElapsedColumn(),
         console=console,
-        disable=quiet,
+        disable=quiet or not console.is_terminal,  # in a pipe a bar only leaves blank lines
         transient=True,
     )
+
+
+def _update(bar: Progress, task: TaskID, total: float | None, **kw: object) -> None:
+    """``bar.update`` that can also make the total unknown again (rich keeps the old one)."""
+    bar.update(task, total=total, **kw)  # type: ignore[arg-type]
+    if total is None:
+        for t in bar.tasks:
+            if t.id == task:
+                t.total = None
+
+
+def start_phase(bar: Progress, task: TaskID, name: str) -> None:
+    """Show phase ``name`` of unknown length (the bar pulses; no count, no rate)."""
+    _update(bar, task, None, description=name, completed=0, rtf="")
 
 
 def rtf_progress(
@@ -82,7 +144,7 @@ def rtf_progress(
             return
         wall = time.perf_counter() - t0
         rtf = f"{log_seconds / wall:5.{digits}f}x real time" if wall > 0 else ""
-        bar.update(task, completed=done, total=total or None, rtf=rtf, **phase)
+        _update(bar, task, total if total > 0 else None, completed=done, rtf=rtf, **phase)
 
     return progress
 
@@ -92,6 +154,6 @@ def phase_progress(bar: Progress, task: TaskID) -> Callable[[str, int, int], Non
     a total of 0 or less is unknown."""
 
     def progress(phase: str, done: int, total: int) -> None:
-        bar.update(task, description=phase, completed=done, total=total if total > 0 else None)
+        _update(bar, task, total if total > 0 else None, description=phase, completed=done)
 
     return progress

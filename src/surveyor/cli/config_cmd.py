@@ -3,21 +3,14 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from pydantic import BaseModel
 
-from surveyor.cli.common import cli_errors
-from surveyor.core.config import apply_profile, config_keys, load_config
-from surveyor.core.config_docs import (
-    config_text,
-    header,
-    profile_data,
-    profile_names,
-    read_comments,
-    render,
-)
+from surveyor.cli.common import SET_HELP, cli_errors
+
+if TYPE_CHECKING:
+    from pydantic import BaseModel
 
 app = typer.Typer(no_args_is_help=True)
 
@@ -42,15 +35,21 @@ def _echo(text: str) -> None:
 
 @app.command("show")
 def show(
-    job: Annotated[str, typer.Option(help="map or odometry.")] = "map",
-    profile: Annotated[str | None, typer.Option(help="A profile to apply (map).")] = None,
-    config: Annotated[Path | None, typer.Option(help="A YAML config file to apply.")] = None,
+    job: Annotated[str, typer.Option(metavar="JOB", help="map or odometry.")] = "map",
+    profile: Annotated[
+        str | None, typer.Option(metavar="NAME", help="A profile to apply (map).")
+    ] = None,
+    config: Annotated[
+        Path | None, typer.Option(metavar="FILE", help="A YAML config file to apply.")
+    ] = None,
     set_: Annotated[
-        list[str] | None,
-        typer.Option("--set", help="Override key.path=value (repeat for several)."),
+        list[str] | None, typer.Option("--set", metavar="KEY=VALUE", help=SET_HELP)
     ] = None,
 ) -> None:
     """Print the effective configuration, one commented line per option."""
+    from surveyor.core.config import apply_profile, load_config
+    from surveyor.core.config_docs import config_text, header, profile_data, read_comments, render
+
     with cli_errors():
         model = _model(job)
         text = config_text(JOBS[job])
@@ -63,8 +62,11 @@ def show(
 
 
 @app.command("keys")
-def keys(job: Annotated[str, typer.Option(help="map or odometry.")] = "map") -> None:
+def keys(job: Annotated[str, typer.Option(metavar="JOB", help="map or odometry.")] = "map") -> None:
     """List every option as a dotted key with its meaning."""
+    from surveyor.core.config import config_keys
+    from surveyor.core.config_docs import config_text, read_comments
+
     with cli_errors():
         comments = read_comments(config_text(JOBS[job]))
         for key in config_keys(_model(job)):
@@ -74,6 +76,8 @@ def keys(job: Annotated[str, typer.Option(help="map or odometry.")] = "map") -> 
 @app.command("profiles")
 def profiles() -> None:
     """List the profiles with what each sets."""
+    from surveyor.core.config_docs import config_text, header, profile_names
+
     with cli_errors():
         for name in profile_names():
             text = config_text(f"profiles/{name}.yaml")

@@ -6,18 +6,11 @@ import json
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
-from rich.table import Table
 from rich.text import Text
 
 from surveyor.cli.common import cli_errors, console
-from surveyor.eval.alignment import Alignment
-from surveyor.eval.ate import ate
-from surveyor.eval.relation_metric import relation_errors
-from surveyor.eval.rpe import DeltaUnit, rpe
-from surveyor.io.relations_file import read_relations
-from surveyor.io.tum import read_tum
+from surveyor.eval.choices import Alignment, DeltaUnit
 
 app = typer.Typer(no_args_is_help=True, add_completion=False)
 
@@ -28,6 +21,8 @@ def _emit(title: str, summary: dict[str, object], as_json: bool) -> None:
     if as_json:
         typer.echo(json.dumps(summary))
         return
+    from rich.table import Table
+
     table = Table(title=Text(title), show_header=False)
     for k, v in summary.items():
         table.add_row(Text(k), Text(f"{v:.6g}" if isinstance(v, float) else str(v)))
@@ -36,17 +31,29 @@ def _emit(title: str, summary: dict[str, object], as_json: bool) -> None:
 
 @app.command("relations")
 def relations_cmd(
-    trajectory: Annotated[Path, typer.Argument(help="TUM trajectory to score.")],
-    relations: Annotated[Path, typer.Argument(help="Relations file: t1 t2 x y z roll pitch yaw.")],
+    trajectory: Annotated[
+        Path, typer.Argument(metavar="TRAJECTORY", help="TUM trajectory to score.")
+    ],
+    relations: Annotated[
+        Path,
+        typer.Argument(metavar="RELATIONS", help="Relations file: t1 t2 x y z roll pitch yaw."),
+    ],
     as_json: JsonOpt = False,
     errors_out: Annotated[
-        Path | None, typer.Option(help="Write per-relation errors (t1 t2 trans_m rot_deg).")
+        Path | None,
+        typer.Option(metavar="FILE", help="Write per-relation errors (t1 t2 trans_m rot_deg)."),
     ] = None,
     max_gap: Annotated[
         float, typer.Option(help="Interpolate between rows closer than this (s).")
     ] = 0.5,
 ) -> None:
     """Kümmerle relation metric of TRAJECTORY against ground-truth RELATIONS."""
+    import numpy as np
+
+    from surveyor.eval.relation_metric import relation_errors
+    from surveyor.io.relations_file import read_relations
+    from surveyor.io.tum import read_tum
+
     with cli_errors():
         errs = relation_errors(read_tum(trajectory), read_relations(relations), max_gap=max_gap)
         summary = errs.summary()
@@ -57,8 +64,12 @@ def relations_cmd(
 
 @app.command("ate")
 def ate_cmd(
-    trajectory: Annotated[Path, typer.Argument(help="Estimated TUM trajectory.")],
-    ground_truth: Annotated[Path, typer.Argument(help="Reference TUM trajectory.")],
+    trajectory: Annotated[
+        Path, typer.Argument(metavar="TRAJECTORY", help="Estimated TUM trajectory.")
+    ],
+    ground_truth: Annotated[
+        Path, typer.Argument(metavar="GROUND_TRUTH", help="Reference TUM trajectory.")
+    ],
     align: Annotated[Alignment, typer.Option(help="Umeyama alignment before scoring.")] = (
         Alignment.SE3
     ),
@@ -69,6 +80,9 @@ def ate_cmd(
     as_json: JsonOpt = False,
 ) -> None:
     """Absolute trajectory error of TRAJECTORY against GROUND_TRUTH."""
+    from surveyor.eval.ate import ate
+    from surveyor.io.tum import read_tum
+
     with cli_errors():
         res = ate(read_tum(trajectory), read_tum(ground_truth), align, max_diff, offset)
         _emit(f"ATE: {trajectory.name}", res.summary(), as_json)
@@ -76,17 +90,26 @@ def ate_cmd(
 
 @app.command("rpe")
 def rpe_cmd(
-    trajectory: Annotated[Path, typer.Argument(help="Estimated TUM trajectory.")],
-    ground_truth: Annotated[Path, typer.Argument(help="Reference TUM trajectory.")],
+    trajectory: Annotated[
+        Path, typer.Argument(metavar="TRAJECTORY", help="Estimated TUM trajectory.")
+    ],
+    ground_truth: Annotated[
+        Path, typer.Argument(metavar="GROUND_TRUTH", help="Reference TUM trajectory.")
+    ],
     delta: Annotated[float, typer.Option(help="Pair spacing.")] = 1.0,
     unit: Annotated[DeltaUnit, typer.Option(help="Spacing in frames or metres.")] = (
         DeltaUnit.FRAMES
     ),
-    all_pairs: Annotated[bool, typer.Option(help="Use every pair, not consecutive ones.")] = False,
+    all_pairs: Annotated[
+        bool, typer.Option("--all-pairs", help="Use every pair, not consecutive ones.")
+    ] = False,
     max_diff: Annotated[float, typer.Option(help="Max stamp difference to match (s).")] = 0.01,
     as_json: JsonOpt = False,
 ) -> None:
     """Relative pose error of TRAJECTORY against GROUND_TRUTH."""
+    from surveyor.eval.rpe import rpe
+    from surveyor.io.tum import read_tum
+
     with cli_errors():
         res = rpe(read_tum(trajectory), read_tum(ground_truth), delta, unit, all_pairs, max_diff)
         _emit(f"RPE: {trajectory.name}", res.summary(), as_json)

@@ -5,16 +5,17 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
-from rich.table import Table
 from rich.text import Text
 
-from surveyor.cli.common import cli_errors, job_progress, phase_progress
+from surveyor.cli.common import cli_errors, job_progress, make_console, phase_progress, say
 from surveyor.cli.common import console as err_console
-from surveyor.io.log_info import LogInfo, TopicStats, inspect_log, suggest_fixes
+
+if TYPE_CHECKING:
+    from surveyor.io.log_info import LogInfo, TopicStats
 
 MAX_SHOWN = 8  # reader messages shown in the table view; --json has them all
 
@@ -22,12 +23,20 @@ MAX_SHOWN = 8  # reader messages shown in the table view; --json has them all
 def register(app: typer.Typer) -> None:
     @app.command("info")
     def info_cmd(
-        file: Annotated[Path, typer.Argument(help="ROS 1 bag, ROS 2 bag folder, MCAP or CARMEN.")],
+        file: Annotated[
+            Path,
+            typer.Argument(metavar="FILE", help="ROS 1 bag, ROS 2 bag folder, MCAP or CARMEN."),
+        ],
         as_json: Annotated[
             bool, typer.Option("--json", help="Print only one JSON object on stdout.")
         ] = False,
     ) -> None:
         """What is in a log, and what is wrong with its stamps and frames."""
+        from surveyor.io.log_info import suggest_fixes
+
+        if file.suffix.lower() == ".g2o":
+            _g2o_info(file, as_json)
+            return
         with cli_errors():
             t0 = time.perf_counter()
             info = _inspect_with_progress(file)
@@ -37,13 +46,25 @@ def register(app: typer.Typer) -> None:
             data["suggestions"] = suggest_fixes(info)
             typer.echo(json.dumps(data, allow_nan=False))
         else:
-            out = Console(highlight=False)
-            if not out.is_terminal:
-                out = Console(highlight=False, width=160)  # a pipe or file: do not squeeze to 80
-            render(info, out, elapsed)
+            render(info, make_console(), elapsed)
+
+
+def _g2o_info(file: Path, as_json: bool) -> None:
+    from surveyor.io.g2o_info import g2o_lines, g2o_summary
+
+    with cli_errors():
+        summary = g2o_summary(file)
+    if as_json:
+        typer.echo(json.dumps(summary, allow_nan=False))
+        return
+    out = make_console()
+    for line in g2o_lines(summary):
+        say(line, out=out)
 
 
 def _inspect_with_progress(file: Path) -> LogInfo:
+    from surveyor.io.log_info import inspect_log
+
     if not err_console.is_terminal:
         return inspect_log(file)
     with job_progress("info", "messages", quiet=False) as bar:
@@ -80,6 +101,10 @@ def _issues(t: TopicStats) -> str:
 
 
 def render(info: LogInfo, out: Console, elapsed: float | None = None) -> None:
+    from rich.table import Table
+
+    from surveyor.io.log_info import suggest_fixes
+
     table = Table(title=Text(f"{info.path}  ({info.format}, {info.size_bytes / 1e6:.1f} MB)"))
     table.add_column("topic")
     table.add_column("type")

@@ -3,21 +3,21 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
-import numpy as np
 import typer
 
 from surveyor.cli.common import cli_errors, job_progress, log_input, rtf_progress, say
-from surveyor.core.config import load_config
 from surveyor.core.errors import ConfigError
-from surveyor.localization.amcl_options import AmclOptions
-from surveyor.localization.frozen_map import FrozenMapOptions
-from surveyor.pipelines.localize_job import LocalizationInput, localize_log
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 def parse_pose(text: str) -> np.ndarray:
     """``x,y,yaw`` (m, m, rad) as a pose."""
+    import numpy as np
+
     try:
         values = [float(v) for v in text.split(",")]
     except ValueError:
@@ -33,33 +33,49 @@ def register(app: typer.Typer) -> None:
         map_path: Annotated[
             Path, typer.Argument(metavar="MAP", help="map.yaml or a `surveyor map` output folder.")
         ],
-        log: Annotated[Path, typer.Argument(help="ROS 1/2 bag, MCAP, CARMEN log or sim output.")],
-        out: Annotated[Path, typer.Option("-o", "--out", help="Output folder.")],
+        log: Annotated[
+            Path,
+            typer.Argument(metavar="LOG", help="ROS 1/2 bag, MCAP, CARMEN log or sim output."),
+        ],
+        out: Annotated[Path, typer.Option("-o", "--out", metavar="DIR", help="Output folder.")],
         initial_pose: Annotated[
-            str | None, typer.Option(help="Known start pose x,y,yaw (m, m, rad) in the map frame.")
+            str | None,
+            typer.Option(
+                metavar="X,Y,YAW", help="Known start pose x,y,yaw (m, m, rad) in the map frame."
+            ),
         ] = None,
         global_: Annotated[
             bool, typer.Option("--global", help="Global localization: no initial pose.")
         ] = False,
-        method: Annotated[str, typer.Option(help="amcl or frozen (the saved SLAM map).")] = "amcl",
+        method: Annotated[
+            str, typer.Option(metavar="METHOD", help="amcl or frozen (the saved SLAM map).")
+        ] = "amcl",
         set_: Annotated[
             list[str] | None,
             typer.Option(
                 "--set",
+                metavar="KEY=VALUE",
                 help="An option of the method, key=value (AMCL's, or the frozen method's, "
                 "e.g. correction_filter.gate_probability=0.999); repeat for several.",
             ),
         ] = None,
         start: Annotated[
-            float | None, typer.Option(help="Use the log from this many seconds after its start.")
+            float | None,
+            typer.Option(metavar="S", help="Use the log from this many seconds after its start."),
         ] = None,
         end: Annotated[
-            float | None, typer.Option(help="Use the log up to this many seconds after its start.")
+            float | None,
+            typer.Option(metavar="S", help="Use the log up to this many seconds after its start."),
         ] = None,
-        quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
+        quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
     ) -> None:
         """Localize the robot of LOG in MAP: trajectory.tum, fused.tum, report.json,
         localization.png and run.mcap in the output folder."""
+        from surveyor.core.config import load_config
+        from surveyor.localization.amcl_options import AmclOptions
+        from surveyor.localization.frozen_map import FrozenMapOptions
+        from surveyor.pipelines.localize_job import LocalizationInput, localize_log
+
         with cli_errors():
             if method not in ("amcl", "frozen"):
                 raise ConfigError(f"--method {method!r}: amcl or frozen")

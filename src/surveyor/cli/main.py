@@ -1,10 +1,19 @@
-"""Entry point: ``surveyor <sub-command>``. Each sub-command lives in its own module."""
+"""Entry point: ``surveyor <sub-command>``. Each sub-command lives in its own module.
+
+The command modules import their jobs (numpy, scipy, numba, ...) only when a command runs, so
+``surveyor --help`` starts fast; help piped to a file is not wrapped at 80 columns.
+"""
 
 from __future__ import annotations
 
-import typer
+from typing import Annotated
 
+import typer
+import typer.rich_utils
+
+from surveyor import __version__
 from surveyor.cli import (
+    common,
     config_cmd,
     eval_cmd,
     info_cmd,
@@ -24,6 +33,28 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"surveyor {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="Print the version and exit."
+        ),
+    ] = False,
+) -> None:
+    """LiDAR mapping, localization and evaluation without ROS."""
+
+
+if typer.rich_utils.MAX_WIDTH is None and not common.console.is_terminal:
+    typer.rich_utils.MAX_WIDTH = 160  # help in a pipe or a file: no wrap at 80
 info_cmd.register(app)
 sim_cmd.register(app)
 trajectory_cmd.register(app)

@@ -10,26 +10,29 @@ Writes ``wheel.tum``, ``imu_aided.tum`` (with an IMU), ``fused.tum`` (odom frame
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.table import Table
 
 from surveyor.cli.common import (
+    SET_HELP,
     cli_errors,
     console,
     job_progress,
     log_input,
+    out_folder,
     rtf_progress,
     say,
     say_prefixed,
 )
-from surveyor.core.config import load_config
-from surveyor.odometry.fusion_config import FusionConfig
-from surveyor.pipelines.odometry_job import NOT_INDEPENDENT, OdometryRun, run_odometry
 
-LogArg = Annotated[Path, typer.Argument(help="ROS 1/2 bag, MCAP or sim output folder.")]
-OutOpt = Annotated[Path, typer.Option("-o", "--out", help="Output folder.")]
+if TYPE_CHECKING:
+    from surveyor.pipelines.odometry_job import OdometryRun
+
+LogArg = Annotated[
+    Path, typer.Argument(metavar="LOG", help="ROS 1/2 bag, MCAP or sim output folder.")
+]
+OutOpt = Annotated[Path, typer.Option("-o", "--out", metavar="DIR", help="Output folder.")]
 GpsOpt = Annotated[
     bool, typer.Option("--gps", help="Compare with the log's GPS; draw odometry.png.")
 ]
@@ -37,17 +40,20 @@ FuseGpsOpt = Annotated[
     bool, typer.Option("--fuse-gps", help="Also run the global filter with GPS (fused_gps.tum).")
 ]
 FilterOpt = Annotated[
-    str | None, typer.Option("--filter", help="ekf or ukf (default: config, ekf).")
+    str | None,
+    typer.Option("--filter", metavar="KIND", help="ekf or ukf (default: config, ekf)."),
 ]
-ConfigOpt = Annotated[Path | None, typer.Option(help="YAML config file.")]
-SetOpt = Annotated[list[str] | None, typer.Option("--set", help="Override: key.path=value.")]
-OdomTopicOpt = Annotated[str | None, typer.Option(help="Odometry or WheelState topic.")]
-ImuTopicOpt = Annotated[str | None, typer.Option(help="Imu topic.")]
-GpsTopicOpt = Annotated[str | None, typer.Option(help="NavSatFix topic.")]
+ConfigOpt = Annotated[Path | None, typer.Option(metavar="FILE", help="YAML config file.")]
+SetOpt = Annotated[list[str] | None, typer.Option("--set", metavar="KEY=VALUE", help=SET_HELP)]
+OdomTopicOpt = Annotated[
+    str | None, typer.Option(metavar="TOPIC", help="Odometry or WheelState topic.")
+]
+ImuTopicOpt = Annotated[str | None, typer.Option(metavar="TOPIC", help="Imu topic.")]
+GpsTopicOpt = Annotated[str | None, typer.Option(metavar="TOPIC", help="NavSatFix topic.")]
 PoseTopicOpt = Annotated[
-    str | None, typer.Option(help="Absolute pose topic for the global filter.")
+    str | None, typer.Option(metavar="TOPIC", help="Absolute pose topic for the global filter.")
 ]
-QuietOpt = Annotated[bool, typer.Option(help="No progress bar.")]
+QuietOpt = Annotated[bool, typer.Option("--quiet", help="No progress bar.")]
 
 
 def overrides(
@@ -73,6 +79,11 @@ def overrides(
 
 
 def _summary(run: OdometryRun, out: Path) -> None:
+    from rich.table import Table
+    from rich.text import Text
+
+    from surveyor.pipelines.odometry_job import NOT_INDEPENDENT
+
     result, comparisons, rep = run.result, run.comparisons, run.result.report()
     read = rep.get("messages_read", {})
     skipped = sum(result.skipped.values())
@@ -94,7 +105,7 @@ def _summary(run: OdometryRun, out: Path) -> None:
         for name, c in comparisons.items():
             s = c.summary()
             table.add_row(
-                name + (" *" if name == "fused_with_gps" else ""),
+                Text(name + (" *" if name == "fused_with_gps" else "")),
                 f"{s['mean_m']:.3f}",
                 f"{s['max_m']:.3f}",
                 f"{s['std_m']:.3f}",
@@ -123,10 +134,15 @@ def register(app: typer.Typer) -> None:
         quiet: QuietOpt = False,
     ) -> None:
         """Fuse wheel odometry and IMU (EKF/UKF, chi-squared gated) over LOG; compare with GPS."""
+        from surveyor.core.config import load_config
+        from surveyor.odometry.fusion_config import FusionConfig
+        from surveyor.pipelines.odometry_job import run_odometry
+
         with cli_errors():
             topics = {"odom": odom_topic, "imu": imu_topic, "gps": gps_topic, "pose": pose_topic}
             sets = overrides(set_, fuse_gps, topics, filter_kind)
             log = log_input(log)
+            out_folder(out)  # before the log is read
             cfg = load_config(FusionConfig, config, sets)
             with job_progress("odometry", "messages", quiet) as bar:
                 task = bar.add_task("", total=None, rtf="")

@@ -8,27 +8,28 @@ drift of odometry alone then shows against the map and the SLAM path.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
-import numpy as np
 import typer
 
 from surveyor.cli.common import cli_errors, say
-from surveyor.core import se2
 from surveyor.core.errors import InputError
-from surveyor.core.messages import WheelState
-from surveyor.core.trajectory import Trajectory
-from surveyor.io.log_reader import open_log
-from surveyor.io.map_files import read_map
-from surveyor.io.pose_topic import trajectory_from_topic
-from surveyor.io.tum import read_tum
-from surveyor.odometry.wheel_odometry import integrate_wheel_states
-from surveyor.odometry.wheel_params import WheelParams
-from surveyor.viz.map_overlay import OverlayPath, plot_map_overlay
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from surveyor.core.trajectory import Trajectory
 
 
 def log_odometry(path: Path, topic: str | None = None) -> Trajectory:
     """The odometry of a log: its Odometry topic, else its wheel states integrated."""
+    from surveyor.core.messages import WheelState
+    from surveyor.core.trajectory import Trajectory
+    from surveyor.io.log_reader import open_log, topic_list
+    from surveyor.io.pose_topic import trajectory_from_topic
+    from surveyor.odometry.wheel_odometry import integrate_wheel_states
+    from surveyor.odometry.wheel_params import WheelParams
+
     with open_log(path) as log:
         kinds = {t.name: t.kind for t in log.topics()}
         if topic is None:
@@ -36,7 +37,8 @@ def log_odometry(path: Path, topic: str | None = None) -> Trajectory:
                 (n for n, k in kinds.items() if k == "WheelState"), None
             )
             if topic is None:
-                raise InputError(str(path), "no Odometry or WheelState topic")
+                there = topic_list(log.topics())
+                raise InputError(str(path), f"no Odometry or WheelState topic ({there})")
         if kinds.get(topic) != "WheelState":
             return trajectory_from_topic(path, topic)
         params = WheelParams.of_reader(log)
@@ -49,6 +51,8 @@ def log_odometry(path: Path, topic: str | None = None) -> Trajectory:
 
 def anchor_at_start(traj: Trajectory, reference: Trajectory) -> np.ndarray:
     """``traj``'s 2D poses moved rigidly so that at ``reference``'s first stamp it is there."""
+    from surveyor.core import se2
+
     poses = traj.se2()
     t0 = reference.stamps[0]
     at_t0 = se2.interpolate_trajectory(traj.stamps, poses, t0)[0]
@@ -59,27 +63,40 @@ def anchor_at_start(traj: Trajectory, reference: Trajectory) -> np.ndarray:
 def register(app: typer.Typer) -> None:
     @app.command("plot-map")
     def plot_map_cmd(
-        map_yaml: Annotated[Path, typer.Argument(help="map_server YAML (e.g. a map run's).")],
-        out: Annotated[Path, typer.Option("-o", "--out", help="PNG to write.")],
+        map_yaml: Annotated[
+            Path, typer.Argument(metavar="MAP", help="map_server YAML (e.g. a map run's).")
+        ],
+        out: Annotated[Path, typer.Option("-o", "--out", metavar="PNG", help="PNG to write.")],
         trajectories: Annotated[
-            list[Path] | None, typer.Argument(help="TUM trajectories in the map frame.")
+            list[Path] | None,
+            typer.Argument(metavar="TRAJ...", help="TUM trajectories in the map frame."),
         ] = None,
         label: Annotated[
-            list[str] | None, typer.Option("--label", help="Legend name per TRAJ, in order.")
+            list[str] | None,
+            typer.Option(
+                "--label", metavar="NAME", help="Legend name per TRAJ, in order (repeat)."
+            ),
         ] = None,
         odometry_from: Annotated[
             Path | None,
-            typer.Option(help="Log whose odometry (or integrated wheel ticks) is drawn too."),
+            typer.Option(
+                metavar="LOG", help="Log whose odometry (or integrated wheel ticks) is drawn too."
+            ),
         ] = None,
         odometry_topic: Annotated[
-            str | None, typer.Option(help="Odometry or WheelState topic of that log.")
+            str | None,
+            typer.Option(metavar="TOPIC", help="Odometry or WheelState topic of that log."),
         ] = None,
         odometry_label: Annotated[
-            str | None, typer.Option(help="Legend name of the odometry path.")
+            str | None, typer.Option(metavar="NAME", help="Legend name of the odometry path.")
         ] = None,
-        title: Annotated[str, typer.Option(help="Figure title.")] = "",
+        title: Annotated[str, typer.Option(metavar="TEXT", help="Figure title.")] = "",
     ) -> None:
         """Draw trajectories over an occupancy map, with a legend and a scale bar."""
+        from surveyor.io.map_files import read_map
+        from surveyor.io.tum import read_tum
+        from surveyor.viz.map_overlay import OverlayPath, plot_map_overlay
+
         with cli_errors():
             files = list(trajectories or [])
             names = list(label or [])

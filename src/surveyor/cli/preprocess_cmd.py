@@ -12,46 +12,63 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from rich.console import Console
-from rich.table import Table
 from rich.text import Text
 
 from surveyor.cli.common import (
     cli_errors,
     job_progress,
     log_input,
+    make_console,
     phase_progress,
     say,
     say_prefixed,
 )
-from surveyor.core.config import load_config
 from surveyor.core.errors import ConfigError
-from surveyor.pipelines.preprocess_job import PreprocessConfig, PreprocessResult, preprocess_log
-from surveyor.sensors.sensor_pipeline import SensorOptions
 
-LogArg = Annotated[Path, typer.Argument(help="ROS 1/2 bag, MCAP, CARMEN log or sim output.")]
-OutOpt = Annotated[Path, typer.Option("-o", "--out", help="OUTPUT.mcap or a folder.")]
-ConfigOpt = Annotated[Path | None, typer.Option(help="YAML with a sensors: section.")]
+if TYPE_CHECKING:
+    from rich.table import Table
+
+    from surveyor.pipelines.preprocess_job import PreprocessResult
+    from surveyor.sensors.sensor_pipeline import SensorOptions
+
+LogArg = Annotated[
+    Path, typer.Argument(metavar="LOG", help="ROS 1/2 bag, MCAP, CARMEN log or sim output.")
+]
+OutOpt = Annotated[
+    Path, typer.Option("-o", "--out", metavar="OUT", help="OUTPUT.mcap or a folder.")
+]
+ConfigOpt = Annotated[
+    Path | None, typer.Option(metavar="FILE", help="YAML with a sensors: section.")
+]
 SetOpt = Annotated[
     list[str] | None,
-    typer.Option("--set", help="Override, e.g. sensors.dispatch.reorder_window_s=1"),
+    typer.Option(
+        "--set",
+        metavar="KEY=VALUE",
+        help="Override, e.g. sensors.dispatch.reorder_window_s=1; repeat for several.",
+    ),
 ]
 SyncOpt = Annotated[
-    str | None, typer.Option(help="Clock sync: auto, first, receive, motion, none.")
+    str | None,
+    typer.Option(metavar="METHOD", help="Clock sync: auto, first, receive, motion, none."),
 ]
-ReferenceOpt = Annotated[str | None, typer.Option(help="Reference clock topic.")]
+ReferenceOpt = Annotated[str | None, typer.Option(metavar="TOPIC", help="Reference clock topic.")]
 OffsetOpt = Annotated[
-    list[str] | None, typer.Option(help="Known offset TOPIC=SECONDS (repeatable).")
+    list[str] | None,
+    typer.Option(metavar="TOPIC=SECONDS", help="Known offset TOPIC=SECONDS (repeatable)."),
 ]
 FrameOpt = Annotated[
-    list[str] | None, typer.Option(help="Frame id for a topic, TOPIC=FRAME (repeatable).")
+    list[str] | None,
+    typer.Option(metavar="TOPIC=FRAME", help="Frame id for a topic, TOPIC=FRAME (repeatable)."),
 ]
-VirtualImuOpt = Annotated[str | None, typer.Option(help="Virtual IMU: auto, on, off.")]
+VirtualImuOpt = Annotated[
+    str | None, typer.Option(metavar="MODE", help="Virtual IMU: auto, on, off.")
+]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print the report as JSON.")]
-QuietOpt = Annotated[bool, typer.Option(help="No progress bar.")]
+QuietOpt = Annotated[bool, typer.Option("--quiet", help="No progress bar.")]
 
 
 def _pairs(items: list[str], what: str) -> dict[str, str]:
@@ -73,6 +90,9 @@ def sensor_options(
 ) -> SensorOptions:
     """The ``sensors`` options: the config file, ``--set`` and the shorthand options
     (``shorthands``: dotted key → value or None)."""
+    from surveyor.core.config import load_config
+    from surveyor.pipelines.preprocess_job import PreprocessConfig
+
     overrides = list(set_ or [])
     overrides += [f"{key}={value}" for key, value in shorthands.items() if value]
     cfg = load_config(PreprocessConfig, config, overrides).sensors
@@ -106,6 +126,8 @@ def register(app: typer.Typer) -> None:
         Writes OUT.mcap and OUT.report.json (-o OUT.mcap), or DIR/preprocessed.mcap and
         DIR/preprocessed.report.json (-o DIR).
         """
+        from surveyor.pipelines.preprocess_job import preprocess_log
+
         with cli_errors():
             shorthands = {
                 "sensors.clock.method": sync,
@@ -123,6 +145,8 @@ def register(app: typer.Typer) -> None:
 
 
 def _table(report: dict[str, Any], mcap_path: Path) -> Table:
+    from rich.table import Table
+
     sync = report["clock_sync"]
     table = Table(title=Text(f"{report['input']} → {mcap_path.name}"))
     for col, justify in (
@@ -175,9 +199,7 @@ def _changes(report: dict[str, Any]) -> list[str]:
 
 def _summary(result: PreprocessResult) -> None:
     report, mcap_path = result.report, result.mcap
-    out = Console(highlight=False)
-    if not out.is_terminal:
-        out = Console(highlight=False, width=160)  # a pipe or file: do not squeeze to 80
+    out = make_console()
     out.print(_table(report, mcap_path))
     changes = _changes(report)
     say("changed: " + ("; ".join(changes) if changes else "nothing"), out=out)

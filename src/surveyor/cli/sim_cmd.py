@@ -4,43 +4,52 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
-import yaml
-from rich.console import Console
-from rich.table import Table
 from rich.text import Text
 
-from surveyor.cli.common import cli_errors, console, say, say_prefixed
-from surveyor.core.config import load_config
-from surveyor.io.ros2_mcap_writer import Ros2McapWriter
-from surveyor.io.tum import write_tum
-from surveyor.sim.config import SimConfig
-from surveyor.sim.simulate import SimResult, simulate
-from surveyor.sim.worlds import get_world, list_worlds
+from surveyor.cli.common import cli_errors, console, make_console, out_folder, say, say_prefixed
 
-out_console = Console()
+if TYPE_CHECKING:
+    from surveyor.sim.simulate import SimResult
+
+# The built-in worlds (surveyor.sim.worlds.list_worlds(), which a test compares with this),
+# named here so that `surveyor --help` need not import the simulator.
+WORLD_NAMES = ("office", "corridor", "loop")
+
+out_console = make_console()
 
 
 def sim(
-    world: str = typer.Argument(..., help=f"built-in world: {', '.join(list_worlds())}"),
-    out: Path = typer.Option(..., "-o", "--out", help="output folder"),
-    seed: int = typer.Option(0, "--seed", help="random seed: same seed, same log"),
-    duration: float | None = typer.Option(
-        None, "--duration", help="robot time (s); default: the world's route once"
+    world: str = typer.Argument(
+        ..., metavar="WORLD", help=f"built-in world: {', '.join(WORLD_NAMES)}"
     ),
-    config: Path | None = typer.Option(None, "--config", help="YAML with SimConfig sections"),
+    out: Path = typer.Option(..., "-o", "--out", metavar="DIR", help="output folder"),
+    seed: int = typer.Option(0, "--seed", metavar="N", help="random seed: same seed, same log"),
+    duration: float | None = typer.Option(
+        None, "--duration", metavar="S", help="robot time (s); default: the world's route once"
+    ),
+    config: Path | None = typer.Option(
+        None, "--config", metavar="FILE", help="YAML with SimConfig sections"
+    ),
     overrides: list[str] = typer.Option(
-        [], "--set", help="override a config value, e.g. --set lidar.beams=720"
+        [],
+        "--set",
+        metavar="KEY=VALUE",
+        help="override a config value, e.g. --set lidar.beams=720; repeat for several",
     ),
     obstacles: int | None = typer.Option(
-        None, "--obstacles", help="random unmapped boxes (= --set random_obstacles=N)"
+        None, "--obstacles", metavar="N", help="random unmapped boxes (= --set random_obstacles=N)"
     ),
     people: int | None = typer.Option(
-        None, "--people", help="random person-sized obstacles (= --set people=N)"
+        None, "--people", metavar="N", help="random person-sized obstacles (= --set people=N)"
     ),
     kidnap_at: float | None = typer.Option(
-        None, "--kidnap-at", help="teleport the robot at this robot time (= --set kidnap.at=T)"
+        None,
+        "--kidnap-at",
+        metavar="T",
+        help="teleport the robot at this robot time (= --set kidnap.at=T)",
     ),
 ) -> None:
     """Simulate WORLD and write DIR/sim.mcap, DIR/ground_truth.tum, DIR/sim_config.yaml and
@@ -52,6 +61,12 @@ def sim(
     map of a run without them) does not have. An Ackermann robot drives the world's car route
     where it has one (office).
     """
+    from surveyor.core.config import load_config
+    from surveyor.io.ros2_mcap_writer import Ros2McapWriter
+    from surveyor.sim.config import SimConfig
+    from surveyor.sim.simulate import simulate
+    from surveyor.sim.worlds import get_world
+
     with cli_errors():
         sets = list(overrides)
         for key, value in [
@@ -64,7 +79,7 @@ def sim(
                 sets.append(f"{key}={value}")
         cfg = load_config(SimConfig, config, sets)
         w = get_world(world)
-        out.mkdir(parents=True, exist_ok=True)
+        out_folder(out).mkdir(parents=True, exist_ok=True)
         started = time.perf_counter()
         with (
             console.status(Text(f"simulating {w.name}...")),
@@ -78,10 +93,16 @@ def sim(
 
 def _flow_yaml(data: object) -> str:
     """YAML with short lists (points, poses) on one line."""
+    import yaml
+
     return yaml.safe_dump(data, sort_keys=False, default_flow_style=None)
 
 
 def _write_outputs(result: SimResult, out: Path) -> None:
+    import yaml
+
+    from surveyor.io.tum import write_tum
+
     title = f"surveyor sim {result.world} --seed {result.seed}"
     write_tum(
         out / "ground_truth.tum",
@@ -103,6 +124,8 @@ def _write_outputs(result: SimResult, out: Path) -> None:
 
 
 def _summary(result: SimResult, out: Path, elapsed: float) -> None:
+    from rich.table import Table
+
     table = Table(title=Text(f"{result.world} (seed {result.seed}, {result.config.robot.kind})"))
     table.add_column("topic")
     table.add_column("messages", justify="right")

@@ -8,20 +8,26 @@ from typing import Annotated
 import typer
 
 from surveyor.cli.common import cli_errors, say
-from surveyor.io.pose_topic import trajectory_from_topic
-from surveyor.io.tum import write_tum
 
 
 def register(app: typer.Typer) -> None:
     @app.command("trajectory")
     def trajectory_cmd(
-        log: Annotated[Path, typer.Argument(help="Bag, MCAP or CARMEN log.")],
-        out: Annotated[Path, typer.Option("-o", "--out", help="TUM file to write.")],
+        log: Annotated[Path, typer.Argument(metavar="LOG", help="Bag, MCAP or CARMEN log.")],
+        out: Annotated[
+            Path, typer.Option("-o", "--out", metavar="FILE", help="TUM file to write.")
+        ],
         topic: Annotated[
-            str | None, typer.Option(help="Odometry/PoseStamped topic (default: first odometry).")
+            str | None,
+            typer.Option(
+                metavar="TOPIC", help="Odometry/PoseStamped topic (default: first odometry)."
+            ),
         ] = None,
     ) -> None:
         """Export the poses of an odometry or pose topic as a TUM trajectory."""
+        from surveyor.io.pose_topic import trajectory_from_topic
+        from surveyor.io.tum import write_tum
+
         with cli_errors():
             traj = trajectory_from_topic(log, topic)
             write_tum(out, traj)

@@ -2,19 +2,13 @@
 
 from __future__ import annotations
 
-from enum import StrEnum
-
 import numpy as np
 from numpy.typing import NDArray
 
 from surveyor.core.errors import SurveyorError
+from surveyor.eval.choices import Alignment
 
-
-class Alignment(StrEnum):
-    NONE = "none"
-    SE2 = "se2"
-    SE3 = "se3"
-    SIM3 = "sim3"
+__all__ = ["Alignment", "align_transform", "apply_alignment", "umeyama"]
 
 
 def umeyama(

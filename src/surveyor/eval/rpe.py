@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
@@ -12,12 +11,8 @@ from surveyor.core import se3
 from surveyor.core.errors import SurveyorError
 from surveyor.core.trajectory import Trajectory
 from surveyor.eval.association import associate
+from surveyor.eval.choices import DeltaUnit
 from surveyor.eval.error_stats import stats
-
-
-class DeltaUnit(StrEnum):
-    FRAMES = "frames"
-    METERS = "m"
 
 
 def pair_indices(
