@@ -33,6 +33,7 @@ from surveyor.io.read_report import ReadReport
 
 _NTOK = {"VERTEX_SE2": 5, "EDGE_SE2": 12, "VERTEX_SE3:QUAT": 9, "EDGE_SE3:QUAT": 31}
 _DIM = {"VERTEX_SE2": 2, "EDGE_SE2": 2, "VERTEX_SE3:QUAT": 3, "EDGE_SE3:QUAT": 3}
+_ID_RANGE = range(-(2**63), 2**63)  # ids are stored as int64
 
 
 class _Rows:
@@ -74,6 +75,9 @@ def _parse(path: Path, report: ReadReport, strict: bool) -> tuple[int, _Rows]:
                 except ValueError:
                     bad("FIX with a non-integer id", n)
                     continue
+                if not all(v in _ID_RANGE for v in fix_ids):
+                    bad("FIX with an id out of the int64 range", n)
+                    continue
                 rows.fixed.extend((v, n) for v in fix_ids)
                 continue
             if tag not in _NTOK:
@@ -93,6 +97,9 @@ def _parse(path: Path, report: ReadReport, strict: bool) -> tuple[int, _Rows]:
                 vals = [float(t) for t in tok[1 + nid :]]
             except ValueError:
                 bad(f"{tag} that is not numeric", n, line.strip()[:40])
+                continue
+            if not all(v in _ID_RANGE for v in ids):
+                bad(f"{tag} with an id out of the int64 range", n)
                 continue
             if not np.all(np.isfinite(vals)):
                 bad(f"{tag} with NaN/inf", n)
@@ -115,6 +122,8 @@ def _parse(path: Path, report: ReadReport, strict: bool) -> tuple[int, _Rows]:
             report.count(tag)
     if dim == 0:
         raise InputError(str(path), "no VERTEX_*/EDGE_* records")
+    if not rows.v_ids and not rows.e_ij:  # every record was skipped: nothing to build on
+        raise InputError(str(path), "no valid VERTEX_*/EDGE_* records (all skipped)")
     if rows.v_ids:
         _drop_dangling(
             path, rows, seen, report, strict, "EDGE_SE2" if dim == 2 else "EDGE_SE3:QUAT"
