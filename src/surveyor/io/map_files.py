@@ -149,11 +149,17 @@ def read_pgm(path: str | Path) -> NDArray[np.uint8]:
     if w <= 0 or h <= 0 or not 0 < maxval < 65536:
         raise InputError(str(path), f"bad PGM size/maxval {w}x{h}/{maxval}")
     if magic == b"P2":
-        vals = np.array(data[pos:].split()[: w * h], dtype=np.int64)
+        try:
+            vals = np.array([int(v) for v in data[pos:].split()[: w * h]], dtype=np.int64)
+        except (ValueError, OverflowError):
+            raise InputError(str(path), "P2 raster value that is not an integer") from None
+        if vals.size and not 0 <= vals.min() <= vals.max() <= maxval:
+            raise InputError(str(path), f"P2 raster value outside 0..{maxval}")
     else:
         pos += 1  # exactly one whitespace byte separates the header from the raster
         dtype = np.dtype(">u2") if maxval > 255 else np.dtype(np.uint8)
-        vals = np.frombuffer(data, dtype=dtype, count=-1, offset=pos)[: w * h]
+        raster = data[pos : pos + w * h * dtype.itemsize]
+        vals = np.frombuffer(raster[: len(raster) // dtype.itemsize * dtype.itemsize], dtype)
     if vals.size != w * h:
         raise InputError(str(path), f"PGM raster holds {vals.size} of {w * h} pixels")
     if maxval != 255:
@@ -163,11 +169,12 @@ def read_pgm(path: str | Path) -> NDArray[np.uint8]:
 
 def _read_image(path: Path) -> tuple[NDArray[np.float64], NDArray[np.bool_] | None]:
     """Shade in [0, 1] per pixel (mean of colour channels) and an opacity mask if any."""
+    pgm_error: InputError | None = None
     if path.suffix.lower() == ".pgm":
         try:
             return read_pgm(path) / 255.0, None
-        except InputError:
-            pass  # fall back to pillow for PGM variants we do not parse
+        except InputError as e:
+            pgm_error = e  # fall back to pillow for PGM variants we do not parse
     try:
         from PIL import Image
     except ImportError as e:  # pragma: no cover - pillow is a core dependency
@@ -178,8 +185,11 @@ def _read_image(path: Path) -> tuple[NDArray[np.float64], NDArray[np.bool_] | No
             bands = im.getbands()
             has_alpha = "A" in bands or "transparency" in im.info
             rgba = np.asarray(im.convert("RGBA") if has_alpha else im.convert("RGB"))
-    except OSError as e:
-        raise InputError(str(path), f"cannot read image: {e}") from e
+    except Exception as e:  # pillow's decoders raise OSError, ValueError, SyntaxError, ...
+        if pgm_error is not None:  # a .pgm neither reader takes: ours says what is wrong
+            raise pgm_error from e
+        what = " ".join(str(e).split())[:160] or type(e).__name__
+        raise InputError(str(path), f"cannot read image: {what}") from e
     shade = rgba[..., :3].astype(np.float64).mean(axis=-1) / 255.0
     opaque = rgba[..., 3] == 255 if has_alpha else None
     return shade, opaque
@@ -225,7 +235,8 @@ def read_map(yaml_path: str | Path) -> OccupancyMap:
     path = Path(yaml_path)
     try:
         meta = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as e:
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, ValueError, RecursionError) as e:
+        # ValueError: a YAML timestamp that is no date (2001-02-30); RecursionError: nesting
         what = " ".join(str(e).split())  # YAML errors span several lines
         raise InputError(str(path), f"cannot read map YAML: {what}") from e
     if not isinstance(meta, dict):
@@ -240,7 +251,7 @@ def read_map(yaml_path: str | Path) -> OccupancyMap:
         negate = bool(int(meta.get("negate", 0)))  # type: ignore[call-overload]
         occ_t = float(meta.get("occupied_thresh", OCCUPIED_THRESH))  # type: ignore[arg-type]
         free_t = float(meta.get("free_thresh", FREE_THRESH))  # type: ignore[arg-type]
-    except (TypeError, ValueError) as e:
+    except (TypeError, ValueError, OverflowError) as e:
         raise InputError(str(path), f"bad map YAML value: {e}") from e
     if len(origin) != 3:
         raise InputError(str(path), f"origin must be [x, y, yaw], got {origin}")
