@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 DATA   ?= ../shared/data
 
 .PHONY: install demo test lint format bench bench-info bench-slam2d bench-odometry bench-fusion \
-	bench-sensors bench-filters bench-localization bench-localize-logs bench-localize-sim clean
+	bench-sensors bench-filters bench-localization bench-localize-logs bench-localize-sim bench-fuzz clean
 
 install: $(VENV)/.installed
 
@@ -31,7 +31,7 @@ format: install
 	$(PY) -m ruff check --fix src tests benchmarks
 
 bench: bench-info bench-slam2d bench-odometry bench-fusion bench-sensors bench-filters \
-	bench-localization bench-localize-logs bench-localize-sim
+	bench-localization bench-localize-logs bench-localize-sim bench-fuzz
 
 bench-info: install
 	$(PY) benchmarks/bench_info.py --data $(DATA)
@@ -59,6 +59,9 @@ bench-localize-sim: install
 
 bench-localize-logs: install
 	$(PY) benchmarks/bench_localize_logs.py --data $(DATA)
+
+bench-fuzz: install
+	$(PY) benchmarks/bench_fuzz.py
 
 clean:
 	rm -rf $(VENV) demo_out .pytest_cache .ruff_cache
