@@ -208,7 +208,7 @@ def direction_runs(directions: ArrayLike, n: int) -> tuple[I64, I64]:
     if not np.all(np.isin(d, (-1, 1))):
         raise ValueError("direction flags must be +1 (forward) or -1 (reverse)")
     if n < 2:
-        return np.zeros(1, np.int64), d[:1].copy()
+        return np.zeros(2, np.int64), d[:1].copy()
     cusps = np.flatnonzero(d[2:] != d[1:-1]) + 1
     starts = np.concatenate([[0], cusps, [n - 1]]).astype(np.int64)
     return starts, d[starts[:-1] + 1].copy()
