@@ -6,6 +6,8 @@ import time
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from surveyor.navigation.control_types import (
     DiffDriveLimits,
@@ -142,3 +144,21 @@ def test_step_time_is_a_few_milliseconds() -> None:
         ctl.compute(np.zeros(3), VelocityCommand(0.2, 0.1))
     per_step = (time.perf_counter() - t0) / 50
     assert per_step < 0.05  # generous on a shared machine; the figure is reported, not gated
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    st.floats(-1.0, 1.0),
+    st.floats(-2.0, 2.0),
+    st.floats(-np.pi, np.pi),
+)
+def test_rollout_matches_fine_integration(v: float, w: float, yaw: float) -> None:
+    start = np.array([0.3, -0.2, yaw])
+    arc = rollout(start, [v], [w], [0.5, 1.0])[0]
+    p = start.copy()
+    h = 1e-3
+    for _ in range(1000):  # midpoint rule over 1 s
+        mid = p[2] + 0.5 * w * h
+        p = p + h * np.array([v * np.cos(mid), v * np.sin(mid), w])
+    assert np.allclose(arc[1, :2], p[:2], atol=1e-6)
+    assert np.isclose(np.angle(np.exp(1j * (arc[1, 2] - p[2]))), 0.0, atol=1e-9)

@@ -4,9 +4,11 @@ segments and cusps, collision stop."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from surveyor.navigation.control_types import (
     AckermannLimits,
+    direction_runs,
     distance_to_polyline,
     point_pose_cost,
     rollout,
@@ -138,3 +140,14 @@ def test_follows_a_reverse_segment_and_switches_at_the_cusp() -> None:
     assert poses[:, 0].max() > 3.85  # reached the cusp before reversing
     assert distance_to_polyline(poses[:, :2], plan).max() < 0.2
     assert abs(poses[-1, 2] + np.pi / 3) < 0.15  # backed along the arc: nose turned right
+
+
+def test_direction_runs_split_at_cusps() -> None:
+    starts, signs = direction_runs([1, 1, 1, -1, -1, 1], 6)
+    assert starts.tolist() == [0, 2, 4, 5] and signs.tolist() == [1, -1, 1]
+    starts, signs = direction_runs([1, -1, -1], 3)  # flag 0 is not used
+    assert starts.tolist() == [0, 2] and signs.tolist() == [-1]
+    with pytest.raises(ValueError):
+        direction_runs([1, 0, 1], 3)
+    with pytest.raises(ValueError):
+        direction_runs([1, 1], 3)
