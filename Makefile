@@ -5,7 +5,8 @@ PY     := $(VENV)/bin/python
 DATA   ?= ../shared/data
 
 .PHONY: install demo test lint format bench bench-info bench-slam2d bench-odometry bench-fusion \
-	bench-sensors bench-filters bench-localization bench-localize-logs bench-localize-sim bench-fuzz clean
+	bench-sensors bench-filters bench-localization bench-localize-logs bench-localize-sim bench-fuzz \
+	bench-long-run clean
 
 install: $(VENV)/.installed
 
@@ -31,7 +32,7 @@ format: install
 	$(PY) -m ruff check --fix src tests benchmarks
 
 bench: bench-info bench-slam2d bench-odometry bench-fusion bench-sensors bench-filters \
-	bench-localization bench-localize-logs bench-localize-sim bench-fuzz
+	bench-localization bench-localize-logs bench-localize-sim bench-fuzz bench-long-run
 
 bench-info: install
 	$(PY) benchmarks/bench_info.py --data $(DATA)
@@ -62,6 +63,9 @@ bench-localize-logs: install
 
 bench-fuzz: install
 	$(PY) benchmarks/bench_fuzz.py
+
+bench-long-run: install
+	$(PY) benchmarks/bench_long_run.py
 
 clean:
 	rm -rf $(VENV) demo_out .pytest_cache .ruff_cache

@@ -19,7 +19,7 @@ from typing import Any
 from surveyor.core.errors import InputError
 from surveyor.core.messages import Imu, LaserScan, Message, Odometry, TransformStamped, WheelState
 from surveyor.core.trajectory import Trajectory
-from surveyor.mapping.local_slam_stream import MapInputs, PhaseProgress
+from surveyor.mapping.local_slam_stream import MapInputs, PhaseProgress, ScanProgress
 from surveyor.mapping.map_builder import MapBuilder, MapResult
 from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.scan_input import ScanFilter
@@ -34,6 +34,7 @@ from surveyor.pipelines.profiles import (
     with_profile,
 )
 from surveyor.pipelines.read_loss import read_loss
+from surveyor.pipelines.run_timeline import DEFAULT_EVERY, RunTimeline
 from surveyor.pipelines.scan_filters import scan_filter
 from surveyor.sensors.stamp_quality import burst_fraction
 
@@ -97,8 +98,12 @@ def map_log(
     profile: str = AUTO,
     on_profile: Callable[[ProfileChoice], None] | None = None,
     on_phase: PhaseProgress | None = None,
+    timeline_every: int = DEFAULT_EVERY,
 ) -> MappingResult:
-    """Run SLAM on a log and write the products into ``out_dir``."""
+    """Run SLAM on a log and write the products into ``out_dir``.
+
+    Every ``timeline_every`` scans the run's cost, memory and map size are sampled into the
+    report's ``timeline`` (:mod:`surveyor.pipelines.run_timeline`; 0: not recorded)."""
     cfg = config or MapConfig()
     path = Path(path)
     wall0 = time.perf_counter()
@@ -114,21 +119,25 @@ def map_log(
             on_profile(choice)
         products.config(cfg)  # as used, with the profile
         total = src.count(topics.scan)
+        timeline = RunTimeline(every=timeline_every)
         builder = MapBuilder(
             cfg,
             map_inputs(cfg, src, topics, scan_filter(cfg.sensors)),
-            None if progress is None else (lambda done, sec: progress(done, total, sec)),
+            _on_scan(timeline, progress, total),
             on_phase,
         )
+        timeline.builder = builder
         messages = src.stream(cfg.sensors, topics.streamed())
         window = time_window(messages, cfg.input.start, cfg.input.end)
         scans_read = feed(builder, window, topics.scan)
         builder.drain()
+        timeline.sample_end()  # every scan matched, before the final phase
         read_report, sensor_report = src.read_report, src.sensor_report
         loss = read_loss(read_report, topics.scan, scan_stamps, src.count(topics.scan))
     if not builder.scan_stamps:
         raise InputError(str(path), f"no usable scans on {topics.scan}")
     result = builder.finish()
+    timeline.finished()
     products.trajectory(result.trajectory, "trajectory.tum")
     # The scanner's own poses: what benchmarks built from laser poses (the Freiburg relations,
     # CARMEN's FLASER poses) measure; differs from trajectory.tum by the mounting offset.
@@ -156,9 +165,21 @@ def map_log(
         sensors=sensor_report,
         warnings=warnings,
         scan_stamp_burst_fraction=stamps.burst_fraction,
+        timeline=timeline.to_report(),
     )
     products.report(report)
     return MappingResult(result.trajectory, report, warnings, choice)
+
+
+def _on_scan(timeline: RunTimeline, progress: Progress | None, total: int) -> ScanProgress:
+    """The builder's per-scan callback: the timeline's sample and the caller's progress."""
+
+    def on_scan(done: int, sec: float) -> None:
+        timeline(done, sec)
+        if progress is not None:
+            progress(done, total, sec)
+
+    return on_scan
 
 
 def map_inputs(
