@@ -19,6 +19,7 @@ from surveyor.cli import (
     info_cmd,
     localize_cmd,
     map_cmd,
+    navigate_cmd,
     odometry_cmd,
     plot_cmd,
     preprocess_cmd,
@@ -58,6 +59,7 @@ if typer.rich_utils.MAX_WIDTH is None and not common.console.is_terminal:
 info_cmd.register(app)
 sim_cmd.register(app)
 trajectory_cmd.register(app)
+navigate_cmd.register(app)
 map_cmd.register(app)
 localize_cmd.register(app)
 odometry_cmd.register(app)
