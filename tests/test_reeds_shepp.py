@@ -83,9 +83,10 @@ def test_lengths_bounds_and_symmetries(
     rs = curve(s, g, R).length
     du = curve(s, g, R, reverse=False).length
     line = math.hypot(x1 - x0, y1 - y0)
-    # (within 1e-4: a pose a hair beside the start takes Reeds-Shepp a tiny manoeuvre of
-    # O(√offset) that Dubins' straight-line degenerate case rounds away)
-    assert line - 1e-9 <= rs <= du + 1e-4
+    # a goal a hair (ε) beside the start takes Reeds-Shepp a manoeuvre of O(√ε) that Dubins'
+    # degenerate words round away (within its 1e-6 end tolerance): compare away from those
+    if line > 1e-3 or abs(wrap(a1 - a0)) > 1e-3:
+        assert line - 1e-9 <= rs <= du + 1e-9
     assert np.all(curve(s, g, R, reverse=False).lengths > 0)
     # a Reeds-Shepp path driven backwards joins the goal to the start
     assert curve(g, s, R).length == pytest.approx(rs, abs=1e-7)
