@@ -6,7 +6,7 @@ DATA   ?= ../shared/data
 
 .PHONY: install demo test lint format bench bench-info bench-slam2d bench-odometry bench-fusion \
 	bench-sensors bench-filters bench-localization bench-localize-logs bench-localize-sim bench-fuzz \
-	bench-long-run clean
+	bench-long-run bench-planners clean
 
 install: $(VENV)/.installed
 
@@ -32,7 +32,8 @@ format: install
 	$(PY) -m ruff check --fix src tests benchmarks
 
 bench: bench-info bench-slam2d bench-odometry bench-fusion bench-sensors bench-filters \
-	bench-localization bench-localize-logs bench-localize-sim bench-fuzz bench-long-run
+	bench-localization bench-localize-logs bench-localize-sim bench-fuzz bench-long-run \
+	bench-planners
 
 bench-info: install
 	$(PY) benchmarks/bench_info.py --data $(DATA)
@@ -66,6 +67,9 @@ bench-fuzz: install
 
 bench-long-run: install
 	$(PY) benchmarks/bench_long_run.py
+
+bench-planners: install
+	$(PY) benchmarks/bench_planners.py
 
 clean:
 	rm -rf $(VENV) demo_out .pytest_cache .ruff_cache
