@@ -133,6 +133,7 @@ class RosbagReader:
                 if self.format != "ros1":
                     raise InputError(str(self.path), f"cannot open: {_why(e)}") from None
                 self._reader = self._scan(bag_path, _why(e))
+        self._check_connections()
         self.undefined_types = self._fill_missing_types(fallback)
         self._connections = list(self._reader.connections)
 
@@ -147,6 +148,22 @@ class RosbagReader:
         self.recovered = True
         self._note(f"{why.rstrip('.')}; read front to back without the index")
         return scan
+
+    def _check_connections(self) -> None:
+        """A ROS 2 bag's ``metadata.yaml`` is taken as written: a topic or type that is no
+        string (``name: .inf``) or a count that is no integer (``message_count:``) is an error
+        naming the topic, not a TypeError later."""
+        assert self._reader is not None
+        for c in self._reader.connections:
+            if not isinstance(c.topic, str) or not isinstance(c.msgtype, str):
+                what = f"topic {c.topic!r} of type {c.msgtype!r}"
+                self.close()
+                raise InputError(str(self.path), f"cannot open: {what}: both must be names")
+            if not isinstance(c.msgcount, int) or isinstance(c.msgcount, bool):
+                self.close()
+                raise InputError(
+                    str(self.path), f"cannot open: topic {c.topic} has message count {c.msgcount!r}"
+                )
 
     # -- types ------------------------------------------------------------------------------
 
