@@ -64,6 +64,7 @@ from surveyor.core.messages import LaserScan, Message, TransformStamped
 from surveyor.io.carmen_format import (
     FRAME_LASER,
     LASERS,
+    MAX_STAMP,
     OLD_LASER,
     RAW_LASER,
     RECORD_NAME,
@@ -265,7 +266,12 @@ class CarmenReader:
     def _stamp(self, tok: list[str], what: str) -> float:
         """ipc or logger stamp from the ``ipc_timestamp host logger_timestamp`` tail."""
         ipc, logger = parse_floats([tok[-3], tok[-1]], f"{what} timestamp")
-        return ipc if self.stamp_source == "ipc" else logger
+        stamp = ipc if self.stamp_source == "ipc" else logger
+        if not -MAX_STAMP < stamp < MAX_STAMP:
+            # 1e20 s is a damaged field: at that size a float cannot tell instants 0.01 s
+            # apart, and the sensors layer's 100 Hz grid would crawl across the gap
+            raise BadLine(f"{what} timestamp out of range", f"{stamp:.6g} s")
+        return stamp
 
     def _parse(self, rec: str, tok: list[str]) -> Parsed | None:
         if rec == "ODOM":

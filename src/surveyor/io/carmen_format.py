@@ -67,6 +67,9 @@ def stamp_resolution(token: str) -> float:
         return 0.0
 
 
+MAX_STAMP = float(2**32)  # s: ROS time's range (year 2106); larger stamps are damaged fields
+
+
 class BadLine(Exception):
     """A line that cannot be parsed: ``reason`` is counted, ``detail`` only printed."""
 

@@ -75,6 +75,9 @@ class RoverDatReader:
                 except ValueError:
                     self.report.skip("rover line that is not numeric", f"line {n}")
                     continue
+                if not 0 <= stamp < 2**32:  # beyond ROS time's range: a damaged field
+                    self.report.skip("rover line with a time stamp out of range", f"line {n}")
+                    continue
                 if stamp < last:
                     self.report.skip("rover line out of time order", f"line {n}")
                     continue
