@@ -104,7 +104,7 @@ def _ros1_seeds(folder: Path) -> list[bytes]:
     return seeds
 
 
-def _ros2_bag(folder: Path) -> Path:
+def ros2_bag(folder: Path) -> Path:
     """The log as a ROS 2 bag folder (sqlite3 storage): ``metadata.yaml`` and one ``.db3``."""
     bag = folder / "ros2bag"
     if bag.exists():
@@ -123,16 +123,16 @@ def _ros2_bag(folder: Path) -> Path:
 
 
 def _ros2_metadata_seeds(folder: Path) -> list[bytes]:
-    return [(_ros2_bag(folder) / "metadata.yaml").read_bytes()]
+    return [(ros2_bag(folder) / "metadata.yaml").read_bytes()]
 
 
 def _ros2_db3_seeds(folder: Path) -> list[bytes]:
-    return [(_ros2_bag(folder) / "ros2bag.db3").read_bytes()]
+    return [(ros2_bag(folder) / "ros2bag.db3").read_bytes()]
 
 
 def _ros2_side(folder: Path) -> None:
     """Copy the seed bag to ``folder/bag`` (the fuzzer then overwrites one of its files)."""
-    src = _ros2_bag(folder / "seeds")
+    src = ros2_bag(folder / "seeds")
     (folder / "bag").mkdir(exist_ok=True)
     for p in src.iterdir():
         (folder / "bag" / p.name).write_bytes(p.read_bytes())

@@ -5,16 +5,20 @@ Then one regression test per bug the fuzzer found, on the smallest input that cr
 
 from __future__ import annotations
 
+from collections import Counter
 from pathlib import Path
 
 import pytest
 
 from surveyor.core.config import load_config
 from surveyor.core.errors import ConfigError, InputError
+from surveyor.io.carmen import CarmenReader
 from surveyor.io.g2o import read_g2o
 from surveyor.io.map_files import read_map, read_pgm
+from surveyor.io.rover_dat import RoverDatReader
 from surveyor.mapping.map_config import MapConfig
-from tests.fuzz_seeds import TARGETS
+from surveyor.pipelines.log_source import LogSource
+from tests.fuzz_seeds import TARGETS, ros2_bag
 from tests.fuzz_support import fuzz, run_one
 
 # Inputs per reader in CI: the whole file stays under a minute on one core (the log readers
@@ -126,3 +130,46 @@ def test_broken_pgm_is_an_input_error(tmp_path: Path, pgm: bytes) -> None:
 def test_unreadable_config_yaml_is_a_config_error(tmp_path: Path, data: bytes) -> None:
     with pytest.raises(ConfigError, match="cannot read config"):
         load_config(MapConfig, _write(tmp_path, "c.yaml", data))
+
+
+@pytest.mark.parametrize(
+    ("old", "new"),
+    [("name: /imu", "name: .inf"), ("- message_count: 4", "- message_count:")],
+    ids=["topic-float", "count-null"],
+)
+def test_ros2_metadata_with_wrong_types_is_an_input_error(
+    tmp_path: Path, old: str, new: str
+) -> None:
+    # TypeError in RosbagReader.topics: rosbags takes metadata.yaml values as written
+    bag = ros2_bag(tmp_path)
+    meta = bag / "metadata.yaml"
+    text = meta.read_text()
+    assert old in text
+    meta.write_text(text.replace(old, new, 1))
+    with pytest.raises(InputError, match="cannot open"):
+        LogSource(bag)
+
+
+def test_carmen_stamp_beyond_ros_time_skips_its_line(tmp_path: Path) -> None:
+    # a hang (12 s): at 1e20 s a float cannot tell 0.01 s apart, and the sensors layer's
+    # 100 Hz virtual-IMU grid crawled across one rounding step of the stamp
+    text = b"ODOM 0 0 0 0 0 0 10.0 host 10.0\nODOM 0.1 0 0 0 0 0 99999999999999999999 host 1\n"
+    text += b"ODOM 0.2 0 0 0 0 0 10.2 host 10.2\n"
+    target = TARGETS["carmen"]
+    outcome, err, seconds = run_one(target, tmp_path / target.filename, text)
+    assert outcome == "ok" and seconds < 1.0, err
+    with CarmenReader(tmp_path / target.filename) as r:
+        assert [m.stamp for _, m in r.messages()] == [10.0, 10.2]
+        assert r.report.skipped == Counter({"ODOM timestamp out of range": 1})
+
+
+def test_rover_stamp_beyond_ros_time_skips_its_line(tmp_path: Path) -> None:
+    # the same guard as CARMEN's for the rover logs (a 1e24 s stamp on the 100 Hz grid)
+    target = TARGETS["rover-dat"]
+    lines = target.seeds(tmp_path)[0].split(b"\n")
+    lines[1] = b"1" + b"0" * 30 + lines[1][lines[1].index(b" ") :]
+    outcome, err, seconds = run_one(target, tmp_path / target.filename, b"\n".join(lines))
+    assert outcome == "ok" and seconds < 1.0, err
+    with RoverDatReader(tmp_path / target.filename) as r:
+        assert sum(1 for t, _ in r.messages() if t == "/scan") == 2
+        assert r.report.skipped == Counter({"rover line with a time stamp out of range": 1})
