@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from surveyor.core.errors import SurveyorError
 from surveyor.core.messages import LaserScan, PoseArray, TransformStamped, Twist
 from surveyor.io.ros2_mcap_writer import Ros2McapWriter, occupancy_grid_message
 from surveyor.navigation.costmap import NO_INFORMATION
@@ -53,12 +54,32 @@ def navigation_report(
         "controller_ms_p50": float(np.median(ms)) if len(ms) else None,
         "controller_ms_p95": float(np.percentile(ms, 95)) if len(ms) else None,
         "commands": len(run.commands),
+        "command_extremes": command_extremes(run),
         "command_rate_hz": _rate(run.commands[:, 0]) if len(run.commands) > 2 else None,
         "events": st.events,
         "wall_seconds": run.wall_seconds,
         "real_time_factor": run.seconds / run.wall_seconds if run.wall_seconds > 0 else None,
         "options": request.options.model_dump(),
     }
+
+
+def command_extremes(run: NavigationRun) -> dict[str, float] | None:
+    """The largest command values and rates sent to the robot: a car's speed, steering angle,
+    steering rate and acceleration; a differential drive's speed, yaw rate, acceleration."""
+    c = run.commands
+    if len(c) < 2:
+        return None
+    dt = np.diff(c[:, 0])
+    ok = dt > 0
+    rate = np.abs(np.diff(c[:, 1:], axis=0))[ok] / dt[ok, None]
+    second = "steering" if run.stack.spec.car else "yaw_rate"
+    out = {
+        "speed": float(np.abs(c[:, 1]).max()),
+        second: float(np.abs(c[:, 2]).max()),
+        "acceleration": float(rate[:, 0].max()) if len(rate) else 0.0,
+    }
+    out[f"{second}_rate"] = float(rate[:, 1].max()) if len(rate) else 0.0
+    return out
 
 
 def _rate(stamps: np.ndarray) -> float:
@@ -70,10 +91,15 @@ def _rate(stamps: np.ndarray) -> float:
 def navigate(
     world_spec: str, request: NavigationRequest, out_dir: str | Path, progress: Any = None
 ) -> dict[str, Any]:
-    """Load the world, drive, write the products; returns the report."""
+    """Load the world, drive, write the products; returns the report. A world or request that
+    cannot be run still leaves a report.json saying why (status ``error``), then raises."""
     products = Products(out_dir)
-    world = load_world(world_spec, request.options.resolution)
-    run = run_navigation(request, world, progress)
+    try:
+        world = load_world(world_spec, request.options.resolution)
+        run = run_navigation(request, world, progress)
+    except SurveyorError as e:
+        products.report({"world": world_spec, "status": "error", "reason": str(e)})
+        raise
     report = navigation_report(request, world, run)
     write_navigation_products(products, world, run, report)
     return report

@@ -121,6 +121,9 @@ class StackOptions(BaseModel):
     # the cost weight of both planners: higher keeps paths away from obstacles
     cost_weight: float = Field(2.0, ge=0.0)
     goal_xy_tolerance: float = Field(0.25, gt=0.0)
+    # seconds between a car's Hybrid-A* replans: a search costs tens of times a 2D one, and a
+    # car's path through a known map changes little (the 2D planner uses navigator's period)
+    car_replan_period: float = Field(5.0, gt=0.0)
     navigator: NavigatorOptions = Field(default_factory=NavigatorOptions)
     dwb: DwbOptions = Field(default_factory=DwbOptions)
     pure_pursuit: PurePursuitOptions = Field(default_factory=PurePursuitOptions)
@@ -163,6 +166,20 @@ def circumscribed_cost(
     if circumscribed <= inscribed:
         return INSCRIBED
     return int((INSCRIBED - 1) * math.exp(-scaling * (circumscribed - inscribed)))
+
+
+def _car_goal(planner: HybridAStarPlanner, start: F64, goal: F64) -> F64:
+    """A car's goal pose: the given heading, or (NaN: any heading) the collision-free one of
+    every 30° nearest the bearing from the start."""
+    if math.isfinite(goal[2]):
+        return goal
+    bearing = math.atan2(goal[1] - start[1], goal[0] - start[0])
+    offsets = sorted(np.radians(np.arange(-180, 180, 30)), key=abs)
+    for d in offsets:
+        pose = np.array([goal[0], goal[1], math.remainder(bearing + d, 2 * math.pi)])
+        if not planner.collides(pose):
+            return pose
+    return np.array([goal[0], goal[1], bearing])  # every heading collides: the planner says so
 
 
 class _Dwb:
@@ -223,6 +240,9 @@ class NavigationStack:
             dwb_opts = options.dwb.model_copy(update={"control_period": 1.0 / options.control_rate})
             controller = _Dwb(DwbController(spec.diff_limits(), self.pose_cost, dwb_opts))
             stop = VelocityCommand(0.0, 0.0)
+        nav_opts = options.navigator
+        if spec.car:
+            nav_opts = nav_opts.model_copy(update={"replan_period": options.car_replan_period})
         self.navigator = Navigator(
             self._plan,
             controller,
@@ -230,7 +250,7 @@ class NavigationStack:
             self._recoveries,
             self._clear,
             stop,
-            options.navigator,
+            nav_opts,
         )
 
     def _pose_cost(self, poses: F64) -> np.ndarray:
@@ -265,10 +285,8 @@ class NavigationStack:
                     "cost_weight": o.cost_weight,
                 }
             )
-            goal3 = goal.copy()
-            if not math.isfinite(goal3[2]):
-                goal3[2] = math.atan2(goal[1] - start[1], goal[0] - start[0])
-            hp = HybridAStarPlanner(master, hopts).plan(start, goal3)
+            planner = HybridAStarPlanner(master, hopts)
+            hp = planner.plan(start, _car_goal(planner, start, goal))
             # The planner flags the motion from each pose to the next; the controller wants the
             # motion that reaches each pose.
             d = hp.directions.astype(np.float64)
