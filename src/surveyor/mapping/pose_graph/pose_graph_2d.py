@@ -49,6 +49,11 @@ from surveyor.sensors.point_filters import AdaptiveVoxelFilterOptions, adaptive_
 class PoseGraphOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
     optimize_every_n_nodes: int = 90
+    # A periodic solve covers the whole graph, so at a fixed interval its cost per node grows
+    # with the graph (hours of driving: it dominates). The interval grows with the graph instead,
+    # to at least this fraction of its nodes, which keeps the amortised cost per node flat (ours;
+    # Cartographer solves at a fixed interval). 0 = always every optimize_every_n_nodes.
+    optimize_every_fraction: float = Field(0.05, ge=0.0, lt=1.0)
     # Candidate selection (ours; Cartographer tries every submap in range through its sampler,
     # which in a building-sized map is most submaps for every node): the nearest few submaps
     # per new node, and an evenly spread subset of old nodes per newly finished submap.
@@ -220,15 +225,17 @@ class PoseGraph:
         self._nodes_since_optimization += 1
         if self._background is not None and len(self.nodes) >= self._background.apply_at:
             self.settle()
-        if (
-            o.optimize_every_n_nodes > 0
-            and self._nodes_since_optimization >= o.optimize_every_n_nodes
-        ):
+        if o.optimize_every_n_nodes > 0 and self._nodes_since_optimization >= self.solve_interval():
             if o.background_optimization:
                 self._start_background_solve()
             else:
                 self.optimize()
         return node_id
+
+    def solve_interval(self) -> int:
+        """Nodes between periodic solves now: the fixed interval, or the graph's fraction."""
+        o = self.options
+        return max(o.optimize_every_n_nodes, int(o.optimize_every_fraction * len(self.nodes)))
 
     def _search_old_nodes(self, sid: int) -> None:
         """Once per finished submap: an evenly spread subset of the nodes near it."""
