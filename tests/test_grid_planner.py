@@ -153,6 +153,12 @@ def test_unknown_space_only_with_allow_unknown() -> None:
     assert e.value.reason is PlanFailure.NO_PATH
 
 
+def test_start_and_goal_in_one_cell() -> None:
+    p = plan_grid(open_map(), np.array([7.5, 7.5]), np.array([7.5, 7.5625]))
+    assert np.allclose(p.points, [[7.5, 7.5], [7.5, 7.5625]])
+    assert p.length == pytest.approx(0.0625)
+
+
 def test_distance_field() -> None:
     cm = wall_with_gap()
     goal = np.array([9.05, 8.05])

@@ -328,6 +328,8 @@ def plan_grid(
         )
     cells = _trace(parent, t, costmap.shape[1])
     points = costmap.cell_to_world(cells)
+    if len(points) == 1:  # start and goal share a cell: the straight step between them
+        points = np.vstack([points, points])
     points[0], points[-1] = start[:2], goal[:2]
     if opt.smooth and len(points) > 2:
         res = costmap.resolution
