@@ -6,7 +6,7 @@ DATA   ?= ../shared/data
 
 .PHONY: install demo test lint format bench bench-info bench-slam2d bench-odometry bench-fusion \
 	bench-sensors bench-filters bench-localization bench-localize-logs bench-localize-sim bench-fuzz \
-	bench-long-run bench-planners clean
+	bench-long-run bench-planners bench-navigation clean
 
 install: $(VENV)/.installed
 
@@ -33,7 +33,7 @@ format: install
 
 bench: bench-info bench-slam2d bench-odometry bench-fusion bench-sensors bench-filters \
 	bench-localization bench-localize-logs bench-localize-sim bench-fuzz bench-long-run \
-	bench-planners
+	bench-planners bench-navigation
 
 bench-info: install
 	$(PY) benchmarks/bench_info.py --data $(DATA)
@@ -70,6 +70,9 @@ bench-long-run: install
 
 bench-planners: install
 	$(PY) benchmarks/bench_planners.py
+
+bench-navigation: install
+	$(PY) benchmarks/bench_navigation.py --data $(DATA)
 
 clean:
 	rm -rf $(VENV) demo_out .pytest_cache .ruff_cache
