@@ -52,14 +52,13 @@ def simulate(world: str, duration: float, seed: int, out: Path) -> float:
 
 def window_cost(tl: dict[str, list[float]], column: str, lo: float, hi: float) -> float:
     """Seconds of ``column`` per scan between the samples at fractions ``lo``..``hi`` of the
-    scans (the nearest samples inside)."""
+    scans (the nearest samples inside; from the first sample at the earliest, so the start-up
+    before it, opening the log and the first scans, is not counted)."""
     scans = np.asarray(tl["scans"], dtype=float)
     y = np.asarray(tl[column], dtype=float)
     total = scans[-1]
     a = int(np.searchsorted(scans, lo * total, side="left"))
     b = int(np.searchsorted(scans, hi * total, side="right")) - 1
-    if lo == 0.0:  # from the first scan (the clocks start at 0 with the job)
-        return float(y[b] / scans[b])
     return float((y[b] - y[a]) / (scans[b] - scans[a]))
 
 
@@ -182,14 +181,22 @@ def main() -> None:
     ap.add_argument("--every", type=int, default=100, help="scans between timeline samples")
     ap.add_argument("--out", type=Path, default=HERE / "out" / "long_run")
     ap.add_argument("--no-write", action="store_true", help="do not update RESULTS.md")
+    ap.add_argument("--from-report", type=Path, help="summarize this report.json, run nothing")
     args = ap.parse_args()
+    if args.from_report is not None:
+        report = json.loads(args.from_report.read_text())
+        finish(args, report, {"load_start": float("nan"), "load_end": float("nan"), "sim": 0.0})
+        return
     times = {"load_start": os.getloadavg()[0]}
     sim_dir = args.out / f"sim_{args.world}_{args.duration:g}_{args.seed}"
     times["sim"] = simulate(args.world, args.duration, args.seed, sim_dir)
     map_dir = args.out / "map"
     res = map_log(sim_dir / "sim.mcap", map_dir, MapConfig(), timeline_every=args.every)
     times["load_end"] = os.getloadavg()[0]
-    report = res.report
+    finish(args, res.report, times)
+
+
+def finish(args: argparse.Namespace, report: dict, times: dict[str, float]) -> None:
     s = summarize(report["timeline"])
     print(json.dumps(s, indent=1))
     title = f"surveyor map, {args.world}, {report['log_seconds'] / 3600:.2f} h simulated driving"
