@@ -98,3 +98,22 @@ def test_barn_world_from_its_sdf_file(tmp_path: Path) -> None:
     assert row["status"] == "succeeded" and 0.125 <= row["score"] <= 0.5
     assert res["success_rate"] == 1.0 and set(res) >= {"mean_score", "collision_rate"}
     assert (out / "world_0" / "report.json").exists()
+
+
+def test_a_map_yaml_is_a_world(tmp_path: Path) -> None:
+    """The office's walls as a map.yaml: its occupied cells become the simulator's walls and
+    the robot's static map."""
+    from surveyor.io.map_files import write_map
+    from surveyor.pipelines.navigation_world import load_world
+
+    occ = load_world("office").occupancy
+    assert occ is not None
+    write_map(occ, tmp_path / "office.yaml")
+    out = tmp_path / "nav"
+    r = _run(
+        ["navigate", str(tmp_path / "office.yaml"), "--start", "4,10,-1.5708"]
+        + ["--goal", "10,4.5", "-o", str(out)]
+    )
+    assert r.exit_code == 0, r.output
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["status"] == "succeeded" and rep["map_given"] is True
