@@ -20,6 +20,7 @@ from surveyor.io.g2o import read_g2o
 from surveyor.io.map_files import read_map
 from surveyor.io.relations_file import read_relations
 from surveyor.io.ros2_mcap_writer import Ros2McapWriter, to_ros2
+from surveyor.io.sdf_world import read_sdf_world
 from surveyor.io.tum import read_kitti, read_tum
 from surveyor.mapping.map_config import MapConfig
 from surveyor.odometry.fusion_config import FusionConfig
@@ -256,6 +257,27 @@ def _sim_seeds(_folder: Path) -> list[bytes]:
     return [dumped.encode(), b"duration: 5\nrobot:\n  kind: diff_drive\n"]
 
 
+_SDF = """<?xml version="1.0"?>
+<sdf version="1.6"><world name="w">
+  <model name="ground_plane"><static>true</static><link name="l"><collision name="c">
+    <geometry><plane><normal>0 0 1</normal><size>10 10</size></plane></geometry>
+  </collision></link></model>
+  <model name="unit_cylinder_1"><static>true</static><pose>-1.5 2.25 0.5 0 0 0</pose>
+    <link name="link"><collision name="collision"><geometry><cylinder><radius>0.075</radius>
+    <length>1</length></cylinder></geometry></collision></link></model>
+  <model name="box"><pose>1 2 0.5 0 0 0.3</pose><link name="link"><pose>0.1 0 0 0 0 0</pose>
+    <collision name="c"><geometry><box><size>1 0.5 1</size></box></geometry></collision>
+  </link></model>
+  <state world_name="w"><model name="unit_cylinder_1"><pose>-1.5 2.25 0.5 0 0 0</pose></model>
+  </state>
+</world></sdf>
+"""
+
+
+def _sdf_seeds(_folder: Path) -> list[bytes]:
+    return [_SDF.encode()]
+
+
 _LOG = "`LogSource.stream`"
 TARGETS: dict[str, Target] = {
     t.name: t
@@ -287,5 +309,7 @@ TARGETS: dict[str, Target] = {
                entry="`load_config(FusionConfig)` on odometry.yaml"),
         Target("sim-config", "fuzz.yaml", _sim_seeds, lambda p: load_config(SimConfig, p),
                text=True, entry="`load_config(SimConfig)`"),
+        Target("sdf-world", "fuzz.world", _sdf_seeds, read_sdf_world, text=True,
+               entry="`read_sdf_world`"),
     )
 }  # fmt: skip
