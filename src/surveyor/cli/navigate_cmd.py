@@ -18,6 +18,13 @@ ROBOTS = ("diff", "jackal", "ackermann")
 POSE_SOURCES = ("truth", "odom", "amcl")
 
 
+# ``--set KEY=VALUE`` of both commands: an option of the navigation stack (StackOptions).
+SetOption = Annotated[
+    list[str] | None,
+    typer.Option("--set", metavar="KEY=VALUE", help="a stack option; repeat for several"),
+]
+
+
 def parse_goal(text: str, what: str = "--goal") -> list[float]:
     """``x,y`` or ``x,y,yaw`` (m, m, rad); a missing yaw is NaN (any heading)."""
     try:
@@ -51,10 +58,7 @@ def navigate(
     ] = False,
     time_limit: Annotated[float, typer.Option(metavar="S", help="simulated seconds")] = 300.0,
     seed: Annotated[int, typer.Option(metavar="N", help="sensor noise seed")] = 0,
-    overrides: Annotated[
-        list[str] | None,
-        typer.Option("--set", metavar="KEY=VALUE", help="a stack option; repeat for several"),
-    ] = None,
+    overrides: SetOption = None,
 ) -> None:
     """Drive to the goals: report.json, path.png and run.mcap in the output folder."""
     t0 = time.perf_counter()
@@ -106,10 +110,7 @@ def barn(
     products: Annotated[
         bool, typer.Option("--products/--no-products", help="per-world report, path.png, mcap")
     ] = True,
-    overrides: Annotated[
-        list[str] | None,
-        typer.Option("--set", metavar="KEY=VALUE", help="a stack option; repeat for several"),
-    ] = None,
+    overrides: SetOption = None,
 ) -> None:
     """Run the BARN protocol on each world; print a table and the mean score; barn.json."""
     t0 = time.perf_counter()

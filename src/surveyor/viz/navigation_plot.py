@@ -16,7 +16,7 @@ import numpy as np
 from surveyor.core import se2
 from surveyor.core.arrays import F64
 from surveyor.navigation.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap
-from surveyor.viz.map_overlay import _add_scale_bar
+from surveyor.viz.map_overlay import _add_scale_bar, _frame_view
 
 PATH_COLOUR = "#d62728"
 PLAN_COLOUR = "#1f77b4"
@@ -76,12 +76,7 @@ def plot_navigation(
         ax.plot(*truth[0, 1:3], "o", color="g", ms=5, label="start")
     for g in goals:
         ax.plot(g[0], g[1], "*", color="m", ms=10)
-    ax.set_xlim(extent[0], extent[1])
-    ax.set_ylim(extent[2], extent[3])
-    ax.set_aspect("equal")
-    ax.tick_params(labelsize=7)
-    ax.set_xlabel("x (m)", fontsize=8)
-    ax.set_ylabel("y (m)", fontsize=8)
+    _frame_view(ax, np.array([extent[0], extent[2]]), np.array([extent[1], extent[3]]))
     if title:
         ax.set_title(title, fontsize=9)
     ax.legend(loc="upper left", fontsize=7)
