@@ -141,3 +141,14 @@ def test_fit_correction_recovers_the_transform(c):
     fit = fit_correction(pairs)
     assert np.allclose(fit[:2], c[:2], atol=1e-6)
     assert abs(math.remainder(fit[2] - c[2], 2 * math.pi)) < 1e-9
+
+
+def test_published_covariance_never_below_one_match():
+    """However many matches are fused, the published pose is no surer than one match."""
+    f = _filter()
+    local = np.array([3.0, -1.0, 0.2])
+    for _ in range(200):
+        f.update(local, se2.compose(f.x, local))
+    pub = f.published_covariance(local)
+    assert np.all(np.linalg.eigvalsh(pub - f.R) >= -1e-12)
+    assert np.trace(f.robot_covariance(local)) < 0.1 * np.trace(f.R)

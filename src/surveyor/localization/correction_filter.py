@@ -154,6 +154,13 @@ class CorrectionFilter:
         h = pose_jacobian(self.x, local)
         return h @ self.P @ h.T
 
+    def published_covariance(self, local: F64) -> F64:
+        """The covariance a localization pose is published with: the filter's, plus one
+        match's. Consecutive matches against the same frozen map share its errors, so the pose
+        cannot be surer than one match is, however many the filter has fused as if they were
+        independent."""
+        return self.robot_covariance(local) + self.R
+
 
 def fit_correction(pairs: list[tuple[F64, F64]]) -> F64:
     """The map ← local transform C that best maps each local pose onto its measured map pose:

@@ -138,7 +138,7 @@ class FrozenMapLocalizer(LocalSlamStream):
                 self.constraints += 1
                 f.update(res.local_pose, found[0], found[2])
         self.target = f.x.copy()
-        self.spread = f.robot_covariance(res.local_pose)
+        self.spread = f.published_covariance(res.local_pose)
 
     def _match_frozen(
         self, k: int, points: F64, guess: F64 | None
@@ -187,7 +187,7 @@ class FrozenMapLocalizer(LocalSlamStream):
             2.0 * fo.match_sigma_translation,
             2.0 * fo.match_sigma_rotation,
         )
-        self.spread = self.filter.robot_covariance(res.local_pose)
+        self.spread = self.filter.published_covariance(res.local_pose)
         self.constraints += 1
         self.fixed_at = res.stamp
 
