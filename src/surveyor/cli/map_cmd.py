@@ -39,6 +39,16 @@ ProfileOpt = Annotated[
 ScanTopicOpt = Annotated[str | None, typer.Option(metavar="TOPIC", help="LaserScan topic.")]
 OdomTopicOpt = Annotated[str | None, typer.Option(metavar="TOPIC", help="Odometry topic.")]
 NoOdometryOpt = Annotated[bool, typer.Option("--no-odometry", help="Laser-only mapping.")]
+MethodOpt = Annotated[
+    str,
+    typer.Option(
+        metavar="NAME",
+        help="graph: graph SLAM with loop closure (the default); hector: Hector-SLAM-style "
+        "scan-to-map matching on a multi-resolution grid, no loop closure, no odometry (a "
+        "baseline; --set hector.KEY=VALUE for its options, e.g. hector.use_odometry_guess=true); "
+        "odometry: the odometry poses, scans inserted at them (a baseline).",
+    ),
+]
 QuietOpt = Annotated[bool, typer.Option("--quiet", help="No progress bar.")]
 
 
@@ -53,6 +63,7 @@ def register(app: typer.Typer) -> None:
         scan_topic: ScanTopicOpt = None,
         odom_topic: OdomTopicOpt = None,
         no_odometry: NoOdometryOpt = False,
+        method: MethodOpt = "graph",
         quiet: QuietOpt = False,
     ) -> None:
         """Build an occupancy-grid map and an optimized trajectory from LOG."""
@@ -65,17 +76,30 @@ def register(app: typer.Typer) -> None:
                 overrides.append(f"input.odom_topic={odom_topic}")
             if no_odometry:
                 overrides.append("input.use_odometry=false")
-            result = _run(log_input(log), out, config, overrides, profile, quiet)
+            result = _run(log_input(log), out, config, overrides, profile, quiet, method)
             _summary(result, out)
 
 
 def _run(
-    log: Path, out: Path, config: Path | None, overrides: list[str], profile: str, quiet: bool
+    log: Path,
+    out: Path,
+    config: Path | None,
+    overrides: list[str],
+    profile: str,
+    quiet: bool,
+    method: str = "graph",
 ) -> MappingResult:
     from surveyor.core.config import load_config
+    from surveyor.core.errors import ConfigError
+    from surveyor.mapping.hector_slam import HectorOptions
     from surveyor.mapping.map_config import MapConfig
     from surveyor.pipelines.map_job import map_log
 
+    hector_sets = [o.removeprefix("hector.") for o in overrides if o.startswith("hector.")]
+    if hector_sets and method != "hector":
+        raise ConfigError("--set hector.KEY=VALUE applies to --method hector only")
+    hector = load_config(HectorOptions, None, hector_sets)
+    overrides = [o for o in overrides if not o.startswith("hector.")]
     cfg = load_config(MapConfig, config, overrides)
     with job_progress("mapping", "scans", quiet) as bar:
         task = bar.add_task("reading the log", total=None, rtf="")
@@ -87,7 +111,9 @@ def _run(
         def on_profile(choice: ProfileChoice) -> None:
             say(choice.summary())
 
-        return map_log(log, out, cfg, progress, profile, on_profile, on_phase)
+        return map_log(
+            log, out, cfg, progress, profile, on_profile, on_phase, method=method, hector=hector
+        )
 
 
 def _summary(result: MappingResult, out: Path) -> None:
@@ -95,11 +121,19 @@ def _summary(result: MappingResult, out: Path) -> None:
     for w in result.warnings:
         say(f"warning: {w}", style="yellow")
     skipped = sum(r["messages_skipped"].values())  # type: ignore[union-attr]
-    say(
-        f"{r['scans_used']} scans → {r['nodes']} nodes, {r['submaps']} submaps, "
-        f"{r['loop_closure_constraints']} loop closures; {skipped} messages skipped; "
-        f"{r['wall_seconds']:.1f} s wall, {r['real_time_factor']:.1f}x real time"
-    )
+    if r["method"] != "graph":
+        say(
+            f"{r['method']}: {r['scans_used']} scans ({r['scans_inserted']} inserted into the "
+            "map); "
+            f"{skipped} messages skipped; {r['wall_seconds']:.1f} s wall, "
+            f"{r['real_time_factor']:.1f}x real time"
+        )
+    else:
+        say(
+            f"{r['scans_used']} scans → {r['nodes']} nodes, {r['submaps']} submaps, "
+            f"{r['loop_closure_constraints']} loop closures; {skipped} messages skipped; "
+            f"{r['wall_seconds']:.1f} s wall, {r['real_time_factor']:.1f}x real time"
+        )
     say(
         f"map: {out / 'map.yaml'} (+ map.pgm, map.png); trajectory: "
         f"{out / 'trajectory.tum'} (+ scan_poses.tum, the scanner's); "

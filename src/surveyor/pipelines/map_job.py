@@ -14,7 +14,7 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from surveyor.core.errors import InputError
 from surveyor.core.messages import Imu, LaserScan, Message, Odometry, TransformStamped, WheelState
@@ -37,6 +37,9 @@ from surveyor.pipelines.read_loss import read_loss
 from surveyor.pipelines.run_timeline import DEFAULT_EVERY, RunTimeline
 from surveyor.pipelines.scan_filters import scan_filter
 from surveyor.sensors.stamp_quality import burst_fraction
+
+if TYPE_CHECKING:
+    from surveyor.mapping.hector_slam import HectorOptions
 
 Progress = Callable[[int, int, float], None]  # scans done, scans total, log seconds done
 
@@ -99,11 +102,37 @@ def map_log(
     on_profile: Callable[[ProfileChoice], None] | None = None,
     on_phase: PhaseProgress | None = None,
     timeline_every: int = DEFAULT_EVERY,
+    method: str = "graph",
+    hector: HectorOptions | None = None,
 ) -> MappingResult:
     """Run SLAM on a log and write the products into ``out_dir``.
 
     Every ``timeline_every`` scans the run's cost, memory and map size are sampled into the
-    report's ``timeline`` (:mod:`surveyor.pipelines.run_timeline`; 0: not recorded)."""
+    report's ``timeline`` (:mod:`surveyor.pipelines.run_timeline`; 0: not recorded).
+    ``method``: ``graph`` (this job), or a comparison baseline, ``hector`` (with ``hector``'s
+    options) or ``odometry`` (:mod:`surveyor.pipelines.baseline_map_job`: same products)."""
+    if method != "graph":
+        from surveyor.pipelines.baseline_map_job import baseline_map_log
+
+        return baseline_map_log(
+            path, out_dir, method, config, progress, profile, on_profile, hector
+        )
+    return _map_graph(
+        path, out_dir, config, progress, profile, on_profile, on_phase, timeline_every
+    )
+
+
+def _map_graph(
+    path: str | Path,
+    out_dir: str | Path,
+    config: MapConfig | None,
+    progress: Progress | None,
+    profile: str,
+    on_profile: Callable[[ProfileChoice], None] | None,
+    on_phase: PhaseProgress | None,
+    timeline_every: int,
+) -> MappingResult:
+    """Graph SLAM (``--method graph``)."""
     cfg = config or MapConfig()
     path = Path(path)
     wall0 = time.perf_counter()
@@ -230,6 +259,7 @@ def _report(
         gravity = {"imu_topic": topics.gravity_imu, **gravity}
     log_seconds = float(stats["log_seconds"])  # type: ignore[arg-type]
     return {
+        "method": "graph",
         "input": str(path),
         "profile": choice.name,
         "profile_reasons": choice.reasons,
