@@ -19,6 +19,7 @@ from surveyor.cli import (
     info_cmd,
     localize_cmd,
     map_cmd,
+    measure_cmd,
     navigate_cmd,
     odometry_cmd,
     plot_cmd,
@@ -61,6 +62,7 @@ sim_cmd.register(app)
 trajectory_cmd.register(app)
 navigate_cmd.register(app)
 map_cmd.register(app)
+measure_cmd.register(app)
 localize_cmd.register(app)
 odometry_cmd.register(app)
 preprocess_cmd.register(app)
