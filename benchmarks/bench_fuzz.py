@@ -101,8 +101,7 @@ def _report(rows: dict[str, dict], inputs: int) -> str:
         "",
         *[f"- {b}" for b in FIXED],
         "",
-        "Not covered: SDF worlds — surveyor has no SDF reader (the simulator's worlds are built "
-        "in code, `surveyor.sim.worlds`), so there is nothing to fuzz.",
+        "Not fuzzed: `surveyor info` (`inspect_log`), which reads logs through the same readers.",
     ]
     return "\n".join(lines)
 
