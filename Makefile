@@ -6,7 +6,7 @@ DATA   ?= ../shared/data
 
 .PHONY: install demo test lint format bench bench-info bench-slam2d bench-odometry bench-fusion \
 	bench-sensors bench-filters bench-localization bench-localize-logs bench-localize-sim bench-fuzz \
-	bench-long-run bench-planners bench-navigation clean
+	bench-long-run bench-planners bench-navigation bench-baselines bench-map-measure clean
 
 install: $(VENV)/.installed
 
@@ -33,7 +33,7 @@ format: install
 
 bench: bench-info bench-slam2d bench-odometry bench-fusion bench-sensors bench-filters \
 	bench-localization bench-localize-logs bench-localize-sim bench-fuzz bench-long-run \
-	bench-planners bench-navigation
+	bench-planners bench-navigation bench-baselines bench-map-measure
 
 bench-info: install
 	$(PY) benchmarks/bench_info.py --data $(DATA)
@@ -73,6 +73,12 @@ bench-planners: install
 
 bench-navigation: install
 	$(PY) benchmarks/bench_navigation.py --data $(DATA)
+
+bench-map-measure: install
+	$(PY) benchmarks/bench_map_measure.py --data $(DATA)
+
+bench-baselines: install
+	$(PY) benchmarks/bench_baselines.py --data $(DATA)
 
 clean:
 	rm -rf $(VENV) demo_out .pytest_cache .ruff_cache
