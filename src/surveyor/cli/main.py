@@ -14,6 +14,7 @@ import typer.rich_utils
 from surveyor import __version__
 from surveyor.cli import (
     common,
+    compare_cmd,
     config_cmd,
     eval_cmd,
     info_cmd,
@@ -67,6 +68,7 @@ localize_cmd.register(app)
 odometry_cmd.register(app)
 preprocess_cmd.register(app)
 plot_cmd.register(app)
+compare_cmd.register(app)
 app.add_typer(eval_cmd.app, name="eval", help="Score trajectories: relations, ate, rpe.")
 app.add_typer(config_cmd.app, name="config", help="Show the options of a job and the profiles.")
 
