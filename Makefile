@@ -6,7 +6,8 @@ DATA   ?= ../shared/data
 
 .PHONY: install demo test lint format bench bench-info bench-slam2d bench-odometry bench-fusion \
 	bench-sensors bench-filters bench-localization bench-localize-logs bench-localize-sim bench-fuzz \
-	bench-long-run bench-planners bench-navigation bench-baselines bench-map-measure clean
+	bench-long-run bench-planners bench-navigation bench-baselines bench-map-measure \
+	bench-map-compare clean
 
 install: $(VENV)/.installed
 
@@ -33,7 +34,7 @@ format: install
 
 bench: bench-info bench-slam2d bench-odometry bench-fusion bench-sensors bench-filters \
 	bench-localization bench-localize-logs bench-localize-sim bench-fuzz bench-long-run \
-	bench-planners bench-navigation bench-baselines bench-map-measure
+	bench-planners bench-navigation bench-baselines bench-map-measure bench-map-compare
 
 bench-info: install
 	$(PY) benchmarks/bench_info.py --data $(DATA)
@@ -73,6 +74,9 @@ bench-planners: install
 
 bench-navigation: install
 	$(PY) benchmarks/bench_navigation.py --data $(DATA)
+
+bench-map-compare: install
+	$(PY) benchmarks/bench_map_compare.py --data $(DATA)
 
 bench-map-measure: install
 	$(PY) benchmarks/bench_map_measure.py --data $(DATA)
