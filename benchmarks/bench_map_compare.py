@@ -48,7 +48,8 @@ def _map(out: Path, name: str, log: Path, extra: list[str], reuse: bool) -> tupl
     """``surveyor map LOG -o OUT/NAME`` (kept with ``reuse``); the map and how long it took."""
     target = out / name
     if reuse and (target / "map.yaml").exists():
-        return target / "map.yaml", "reused"
+        wall = json.loads((target / "report.json").read_text())["wall_seconds"]
+        return target / "map.yaml", f"{wall:.0f} s (an earlier run, reused)"
     _, wall = _run("map", str(log), "-o", str(target), "--quiet", *extra)
     return target / "map.yaml", f"{wall:.0f} s"
 
