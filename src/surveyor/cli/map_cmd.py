@@ -50,6 +50,10 @@ MethodOpt = Annotated[
     ),
 ]
 QuietOpt = Annotated[bool, typer.Option("--quiet", help="No progress bar.")]
+NoMcapOpt = Annotated[bool, typer.Option("--no-mcap", help="Do not write run.mcap.")]
+PlainMapOpt = Annotated[
+    bool, typer.Option("--plain-map", help="map.png without trajectory, axes and scale bar.")
+]
 
 
 def register(app: typer.Typer) -> None:
@@ -65,6 +69,8 @@ def register(app: typer.Typer) -> None:
         no_odometry: NoOdometryOpt = False,
         method: MethodOpt = "graph",
         quiet: QuietOpt = False,
+        no_mcap: NoMcapOpt = False,
+        plain_map: PlainMapOpt = False,
     ) -> None:
         """Build an occupancy-grid map and an optimized trajectory from LOG."""
         started = time.perf_counter()
@@ -76,6 +82,10 @@ def register(app: typer.Typer) -> None:
                 overrides.append(f"input.odom_topic={odom_topic}")
             if no_odometry:
                 overrides.append("input.use_odometry=false")
+            if no_mcap:
+                overrides.append("output.write_mcap=false")
+            if plain_map:
+                overrides.append("output.map_overlays=false")
             result = _run(log_input(log), out, config, overrides, profile, quiet, method)
             _summary(result, out)
 

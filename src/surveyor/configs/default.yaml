@@ -305,3 +305,5 @@ refinement:  # final refinement: every scan matched against the whole optimized 
 output:  # what the job writes besides the trajectories
   resolution: 0.05  # m, cell size of the written occupancy map (map.pgm + map.yaml)
   write_png: true  # also write map.png (for viewing)
+  map_overlays: true  # map.png with the trajectory, axes (m) and a scale bar; false: bare grid
+  write_mcap: true  # also write run.mcap (/map, /scan, /tf, /tf_static, /trajectory; Foxglove)

@@ -225,6 +225,16 @@ class PoseWithCovarianceStamped:
     covariance: F64  # (3, 3) of x y yaw (m^2, m rad, rad^2)
 
 
+@dataclass(frozen=True, slots=True)
+class PosePath:
+    """A stamped planar trajectory in one frame (``nav_msgs/Path``: a mapping run's poses)."""
+
+    stamp: float
+    frame_id: str
+    stamps: F64  # (N,) s, one per pose
+    poses: F64  # (N, 3) x y yaw
+
+
 # Output-only types: kept out of ``Message`` (what readers yield) so its consumers need not
 # handle them.
-NavMessage = OccupancyGridMessage | PoseArray | PoseWithCovarianceStamped
+NavMessage = OccupancyGridMessage | PoseArray | PoseWithCovarianceStamped | PosePath

@@ -31,6 +31,7 @@ core message                    ROS 2 message
 ``OccupancyGridMessage``        ``nav_msgs/msg/OccupancyGrid`` (``info.map_load_time`` = the
                                 stamp; latched QoS, as map_server publishes ``/map``)
 ``PoseArray``                   ``geometry_msgs/msg/PoseArray`` (planar: z = 0, yaw quaternions)
+``PosePath``                    ``nav_msgs/msg/Path`` (one stamped planar pose per row)
 ``PoseWithCovarianceStamped``   ``geometry_msgs/msg/PoseWithCovarianceStamped``; the 3×3
                                 x/y/yaw covariance fills rows/columns 0, 1, 5 of the 6×6, the
                                 rest zero (z, roll, pitch are fixed in 2D, as AMCL writes it)
@@ -65,6 +66,7 @@ from surveyor.core.messages import (
     Odometry,
     PointCloud,
     PoseArray,
+    PosePath,
     PoseStamped,
     PoseWithCovarianceStamped,
     TransformStamped,
@@ -357,6 +359,15 @@ def _pose_array(m: PoseArray) -> Any:
     return _B.t["geometry_msgs/msg/PoseArray"](header=_B.header(m.stamp, m.frame_id), poses=poses)
 
 
+def _path(m: PosePath) -> Any:
+    p = np.asarray(m.poses, dtype=np.float64).reshape(-1, 3)
+    ps = _B.t["geometry_msgs/msg/PoseStamped"]
+    stamps = np.asarray(m.stamps, dtype=np.float64)
+    pairs = zip(stamps, p, strict=True)
+    poses = [ps(header=_B.header(float(t), m.frame_id), pose=_B.pose2d(*q)) for t, q in pairs]
+    return _B.t["nav_msgs/msg/Path"](header=_B.header(m.stamp, m.frame_id), poses=poses)
+
+
 def _pose_with_covariance(m: PoseWithCovarianceStamped) -> Any:
     pose = np.asarray(m.pose, dtype=np.float64).reshape(3)
     cov3 = np.asarray(m.covariance, dtype=np.float64)
@@ -397,6 +408,8 @@ def to_ros2(message: Writable) -> tuple[str, Any]:
         return "geometry_msgs/msg/PoseArray", _pose_array(message)
     if isinstance(message, PoseWithCovarianceStamped):
         return "geometry_msgs/msg/PoseWithCovarianceStamped", _pose_with_covariance(message)
+    if isinstance(message, PosePath):
+        return "nav_msgs/msg/Path", _path(message)
     if isinstance(message, TransformStamped):
         message = [message]
     if isinstance(message, Sequence) and all(isinstance(m, TransformStamped) for m in message):

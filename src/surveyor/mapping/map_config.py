@@ -59,6 +59,10 @@ class OutputOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
     resolution: float = 0.05
     write_png: bool = True
+    # map.png with the trajectory, axes in metres and a scale bar; false: the bare grid image.
+    map_overlays: bool = True
+    # Also write run.mcap (ROS 2: /map, /scan, /tf, /tf_static, /trajectory) for Foxglove.
+    write_mcap: bool = True
 
 
 def _map_sensors() -> SensorOptions:

@@ -25,6 +25,7 @@ from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.scan_input import ScanFilter
 from surveyor.odometry.wheel_params import WheelParams
 from surveyor.pipelines.log_source import LogSource, time_window
+from surveyor.pipelines.map_mcap import ScanKeeper, write_map_views
 from surveyor.pipelines.products import Products
 from surveyor.pipelines.profiles import (
     AUTO,
@@ -158,7 +159,8 @@ def _map_graph(
         timeline.builder = builder
         messages = src.stream(cfg.sensors, topics.streamed())
         window = time_window(messages, cfg.input.start, cfg.input.end)
-        scans_read = feed(builder, window, topics.scan)
+        kept = ScanKeeper(topics.scan, cfg.output.write_mcap)  # the scans, for run.mcap
+        scans_read = feed(builder, kept.wrap(window), topics.scan)
         builder.drain()
         timeline.sample_end()  # every scan matched, before the final phase
         read_report, sensor_report = src.read_report, src.sensor_report
@@ -174,6 +176,7 @@ def _map_graph(
     if result.graph_scan_poses is not None:  # what the refinement started from, to compare
         products.trajectory(result.graph_scan_poses, "scan_poses_graph.tum")
     products.occupancy(result.grid, png=cfg.output.write_png)
+    write_map_views(products, cfg, result, kept.scans)  # map.png overlays, run.mcap
     products.arrays(builder.state().to_arrays(), "state.npz")
     warnings = [f"{path}: {w}" for w in result.warnings]
     if loss:

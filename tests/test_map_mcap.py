@@ -1,0 +1,121 @@
+"""``surveyor map``'s viewing products: ``run.mcap`` (valid MCAP, standard ROS 2 schemas,
+the final map, every scan, tf and the trajectory) and ``map.png`` with overlays by default."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from rosbags.typesys import Stores, get_typestore
+from typer.testing import CliRunner
+
+from surveyor.cli.main import app
+from surveyor.core.messages import LaserScan
+from surveyor.pipelines.map_mcap import matched_scans
+from tests.conftest import LogMapper, MapRun
+
+TYPES = get_typestore(Stores.ROS2_HUMBLE)
+SCHEMAS = {
+    "/map": "nav_msgs/msg/OccupancyGrid",
+    "/scan": "sensor_msgs/msg/LaserScan",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/trajectory": "nav_msgs/msg/Path",
+}
+
+
+@pytest.fixture(scope="module")
+def sim_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("sim_office")
+    r = CliRunner().invoke(
+        app, ["sim", "office", "-o", str(out), "--seed", "1", "--set", "duration=15"]
+    )
+    assert r.exit_code == 0, r.output
+    return out
+
+
+@pytest.fixture(scope="module")
+def run(sim_log: Path, mapped_log: LogMapper) -> MapRun:
+    return mapped_log(sim_log)
+
+
+@pytest.fixture(scope="module")
+def plain(sim_log: Path, mapped_log: LogMapper) -> MapRun:
+    return mapped_log(sim_log, "--plain-map", "--no-mcap")
+
+
+def _messages(path: Path) -> list[tuple[str, str, bytes, int]]:
+    """Every message as (topic, schema, data, log time), read with CRC checks on."""
+    with path.open("rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        out = [
+            (ch.topic, sc.name, m.data, m.log_time)
+            for sc, ch, m in reader.iter_messages(log_time_order=True)
+        ]
+        assert summary.statistics.message_count == len(out)
+        return out
+
+
+def test_run_mcap_is_valid_with_the_standard_schemas(run: MapRun) -> None:
+    msgs = _messages(run.out / "run.mcap")
+    topics = {t: s for t, s, _, _ in msgs}
+    assert topics == SCHEMAS
+    counts = Counter(t for t, *_ in msgs)
+    n = len(run.trajectory())
+    assert counts["/tf"] == n and counts["/scan"] == n == run.report["scans_used"]
+    assert counts["/map"] == counts["/tf_static"] == counts["/trajectory"] == 1
+    times = [t for *_, t in msgs]
+    assert times == sorted(times)
+
+
+def _first(run: MapRun, topic: str) -> object:
+    for t, schema, data, _ in _messages(run.out / "run.mcap"):
+        if t == topic:
+            return TYPES.deserialize_cdr(data, schema)
+    raise AssertionError(f"no {topic}")
+
+
+def test_messages_deserialize_and_hold_the_products(run: MapRun) -> None:
+    traj = run.trajectory()
+    grid = _first(run, "/map")
+    from surveyor.io.map_files import read_map
+
+    occ = read_map(run.out / "map.yaml")
+    assert (grid.info.width, grid.info.height) == (occ.width, occ.height)  # type: ignore[attr-defined]
+    assert grid.info.resolution == pytest.approx(occ.resolution)  # type: ignore[attr-defined]
+    path = _first(run, "/trajectory")
+    xy = np.array([[p.pose.position.x, p.pose.position.y] for p in path.poses])  # type: ignore[attr-defined]
+    np.testing.assert_allclose(xy, traj.se2()[:, :2], atol=1e-4)
+    tf = _first(run, "/tf").transforms[0]  # type: ignore[attr-defined]
+    assert (tf.header.frame_id, tf.child_frame_id) == ("map", "base_link")
+    assert tf.transform.translation.x == pytest.approx(traj.se2()[0, 0], abs=1e-4)
+    static = _first(run, "/tf_static").transforms[0]  # type: ignore[attr-defined]
+    scan = _first(run, "/scan")
+    assert static.child_frame_id == scan.header.frame_id  # type: ignore[attr-defined]
+    assert len(scan.ranges) > 0  # type: ignore[attr-defined]
+
+
+def test_map_png_has_overlays_by_default(run: MapRun, plain: MapRun) -> None:
+    from PIL import Image
+
+    default, bare = run.out / "map.png", plain.out / "map.png"
+    assert default.is_file() and bare.is_file()
+    assert default.read_bytes() != bare.read_bytes()
+    a, b = Image.open(default), Image.open(bare)
+    assert a.size != b.size  # the figure (axes, margins) vs one pixel per cell
+    assert not (plain.out / "run.mcap").exists()
+
+
+def test_matched_scans_pairs_stamps_and_leaves_gaps() -> None:
+    def scan(t: float) -> LaserScan:
+        return LaserScan(t, "laser", 0.0, 0.1, np.ones(3, dtype=np.float32))
+
+    kept = [scan(0.2), scan(0.0), scan(0.1)]
+    got = matched_scans(np.array([0.0, 0.1, 0.15, 0.2]), kept)
+    assert [None if s is None else s.stamp for s in got] == [0.0, 0.1, None, 0.2]
+    assert matched_scans(np.array([1.0]), []) == [None]
