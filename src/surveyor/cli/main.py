@@ -27,6 +27,7 @@ from surveyor.cli import (
     preprocess_cmd,
     sim_cmd,
     trajectory_cmd,
+    view_cmd,
 )
 
 app = typer.Typer(
@@ -69,6 +70,7 @@ odometry_cmd.register(app)
 preprocess_cmd.register(app)
 plot_cmd.register(app)
 compare_cmd.register(app)
+view_cmd.register(app)
 app.add_typer(eval_cmd.app, name="eval", help="Score trajectories: relations, ate, rpe.")
 app.add_typer(config_cmd.app, name="config", help="Show the options of a job and the profiles.")
 
