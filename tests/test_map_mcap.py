@@ -119,3 +119,13 @@ def test_matched_scans_pairs_stamps_and_leaves_gaps() -> None:
     got = matched_scans(np.array([0.0, 0.1, 0.15, 0.2]), kept)
     assert [None if s is None else s.stamp for s in got] == [0.0, 0.1, None, 0.2]
     assert matched_scans(np.array([1.0]), []) == [None]
+
+
+def test_report_page_of_the_mapping_run(run: MapRun, tmp_path: Path) -> None:
+    import base64
+
+    from surveyor.pipelines.run_report import write_run_report
+
+    page = write_run_report(run.out, tmp_path / "report.html").read_text()
+    assert base64.b64encode((run.out / "map.png").read_bytes()).decode() in page
+    assert f">{run.report['scans_used']}<" in page and "run.mcap" in page

@@ -25,6 +25,7 @@ from surveyor.cli import (
     odometry_cmd,
     plot_cmd,
     preprocess_cmd,
+    report_cmd,
     sim_cmd,
     trajectory_cmd,
     view_cmd,
@@ -71,6 +72,7 @@ preprocess_cmd.register(app)
 plot_cmd.register(app)
 compare_cmd.register(app)
 view_cmd.register(app)
+report_cmd.register(app)
 app.add_typer(eval_cmd.app, name="eval", help="Score trajectories: relations, ate, rpe.")
 app.add_typer(config_cmd.app, name="config", help="Show the options of a job and the profiles.")
 
