@@ -1,4 +1,4 @@
-"""``surveyor eval relations|ate|rpe``: score a trajectory; ``--json`` for other tools."""
+"""``surveyor eval relations|ate|rpe|gps``: score a trajectory; ``--json`` for other tools."""
 
 from __future__ import annotations
 
@@ -113,3 +113,63 @@ def rpe_cmd(
     with cli_errors():
         res = rpe(read_tum(trajectory), read_tum(ground_truth), delta, unit, all_pairs, max_diff)
         _emit(f"RPE: {trajectory.name}", res.summary(), as_json)
+
+
+@app.command("gps")
+def gps_cmd(
+    trajectory: Annotated[
+        Path, typer.Argument(metavar="TRAJECTORY", help="TUM trajectory (SLAM, localization).")
+    ],
+    log: Annotated[
+        Path, typer.Argument(metavar="LOG", help="Log with NavSatFix (bag, MCAP, sim folder).")
+    ],
+    as_json: JsonOpt = False,
+    out: Annotated[
+        Path | None,
+        typer.Option("-o", "--out", metavar="DIR", help="Write gps_error.png + gps_error.json."),
+    ] = None,
+    topic: Annotated[
+        str | None, typer.Option("--topic", metavar="TOPIC", help="NavSatFix topic.")
+    ] = None,
+    align: Annotated[
+        str, typer.Option(metavar="MODE", help="se2 (fit to the fixes) or none (already ENU).")
+    ] = "se2",
+    max_gap: Annotated[
+        float, typer.Option(help="Pair a fix only between poses closer than this (s).")
+    ] = 0.5,
+) -> None:
+    """Horizontal error of TRAJECTORY against LOG's GPS fixes (local ENU, SE(2)-aligned over
+    the time-matched pairs): mean, max, std and the number of fixes (seed 002 Table 4.1)."""
+    from surveyor.cli.common import log_input, out_folder, say
+    from surveyor.eval.gps_comparison import read_gps_track
+    from surveyor.eval.gps_error import gps_error
+    from surveyor.io.tum import read_tum
+
+    with cli_errors():
+        if align not in ("se2", "none"):
+            from surveyor.core.errors import ConfigError
+
+            raise ConfigError(f"--align {align!r}: se2 or none")
+        track = read_gps_track(log_input(log), topic)
+        res = gps_error(read_tum(trajectory), track, align, max_gap)
+        summary = res.summary()
+        if out is not None:
+            from surveyor.viz.gps_error_plot import plot_gps_error
+
+            out_folder(out).mkdir(parents=True, exist_ok=True)
+            (out / "gps_error.json").write_text(json.dumps(summary, indent=2) + "\n")
+            c = res.comparison
+            plot_gps_error(
+                out / "gps_error.png",
+                track.enu[:, :2],
+                res.path_enu,
+                c.stamps,
+                c.errors,
+                f"{trajectory.name} vs. GPS of {log.name}",
+            )
+        if as_json:
+            typer.echo(json.dumps(summary))
+            return
+        _emit(f"GPS error: {trajectory.name}", res.table(), False)
+        if out is not None:
+            say(f"wrote {out / 'gps_error.png'}, {out / 'gps_error.json'}")

@@ -73,7 +73,7 @@ plot_cmd.register(app)
 compare_cmd.register(app)
 view_cmd.register(app)
 report_cmd.register(app)
-app.add_typer(eval_cmd.app, name="eval", help="Score trajectories: relations, ate, rpe.")
+app.add_typer(eval_cmd.app, name="eval", help="Score trajectories: relations, ate, rpe, gps.")
 app.add_typer(config_cmd.app, name="config", help="Show the options of a job and the profiles.")
 
 
