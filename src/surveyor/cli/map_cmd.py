@@ -39,6 +39,14 @@ ProfileOpt = Annotated[
 ScanTopicOpt = Annotated[str | None, typer.Option(metavar="TOPIC", help="LaserScan topic.")]
 OdomTopicOpt = Annotated[str | None, typer.Option(metavar="TOPIC", help="Odometry topic.")]
 NoOdometryOpt = Annotated[bool, typer.Option("--no-odometry", help="Laser-only mapping.")]
+NoImuOpt = Annotated[
+    bool,
+    typer.Option(
+        "--no-imu",
+        help="Ignore the IMU (= --set input.fuse_imu=false "
+        "--set local_slam.use_imu_gravity_alignment=false).",
+    ),
+]
 MethodOpt = Annotated[
     str,
     typer.Option(
@@ -67,6 +75,7 @@ def register(app: typer.Typer) -> None:
         scan_topic: ScanTopicOpt = None,
         odom_topic: OdomTopicOpt = None,
         no_odometry: NoOdometryOpt = False,
+        no_imu: NoImuOpt = False,
         method: MethodOpt = "graph",
         quiet: QuietOpt = False,
         no_mcap: NoMcapOpt = False,
@@ -82,6 +91,8 @@ def register(app: typer.Typer) -> None:
                 overrides.append(f"input.odom_topic={odom_topic}")
             if no_odometry:
                 overrides.append("input.use_odometry=false")
+            if no_imu:
+                overrides += ["input.fuse_imu=false", "local_slam.use_imu_gravity_alignment=false"]
             if no_mcap:
                 overrides.append("output.write_mcap=false")
             if plain_map:

@@ -26,7 +26,7 @@ input:  # which topics and frames the job reads, and how odometry enters
     min_improvement: 0.1  # fraction: a new lag is adopted only when it lowers the misfit cost this much
     outlier: 0.05  # rad, heading-increment disagreement above which an increment is a failure, not lag
   wheels: null  # wheel geometry (odometry.yaml's wheels keys) for wheel-tick logs with no Odometry topic; null: the reader's robot
-  fuse_imu: true  # logs with an IMU: fuse it with the wheel odometry for the pose prediction
+  fuse_imu: true  # logs with an IMU: fuse it with the wheel odometry for the pose prediction; without odometry its gyro turns the prediction
   fusion:  # IMU + wheel odometry fusion behind the prediction (odometry.yaml's keys; only its odom filter runs)
     input:  # which topics feed the filters and how wheel messages are read
       odom_topic: null  # not used by mapping (input.odom_topic is)

@@ -22,6 +22,7 @@ import numpy as np
 from surveyor.core.arrays import F64
 from surveyor.core.messages import Imu, LaserScan, Odometry, TransformStamped, WheelState
 from surveyor.mapping.gravity_alignment import GravityEstimator
+from surveyor.mapping.imu_rotation import GyroYaw
 from surveyor.mapping.local_trajectory_builder import LocalResult, LocalTrajectoryBuilder
 from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.odometry_input import OdometryInput
@@ -43,6 +44,7 @@ class MapInputs:
     wheels: WheelParams | None = None  # robot geometry: integrate WheelState, fuse wheels
     fuse_imu: bool = False  # fuse IMU messages with the odometry for the prediction
     level_with_imu: bool = False  # level scans by the IMU's tilt
+    rotate_with_imu: bool = False  # no odometry: the gyro turns the prediction (imu_rotation)
     scan_filter: ScanFilter | None = None  # point filters on each scan (sensor frame)
 
 
@@ -59,6 +61,9 @@ class LocalSlamStream:
         self.gravity: GravityEstimator | None = None
         if inputs.level_with_imu:
             self.gravity = GravityEstimator(config.local_slam.imu_gravity_time_constant)
+        self.gyro: GyroYaw | None = None
+        if inputs.rotate_with_imu:
+            self.gyro = GyroYaw(gravity_samples=c.fusion.imu.gravity_samples)
         self._imu_mounted = False
         r = config.range
         self.scans = ScanInput(
@@ -70,7 +75,10 @@ class LocalSlamStream:
         )
         buffer = self.odometry.buffer if self.odometry is not None else None
         self.local = LocalTrajectoryBuilder(
-            config.local_slam, PoseExtrapolator(buffer), gravity=self.gravity
+            config.local_slam,
+            PoseExtrapolator(buffer),
+            gravity=self.gravity,
+            imu_rotation=self.gyro,
         )
         self.lag_tracker: OdometryLagTracker | None = None
         if buffer is not None:
@@ -98,13 +106,17 @@ class LocalSlamStream:
             self._release_covered()
 
     def add_imu(self, msg: Imu) -> None:
+        if not self._imu_mounted and (self.gravity is not None or self.gyro is not None):
+            self._imu_mounted = True  # mounted sensor: its rotation is looked up once
+            mount = self.scans.rotation(msg.frame_id, msg.stamp)
+            if mount is not None:  # else the IMU's axes are taken as the tracking frame's
+                for user in (self.gravity, self.gyro):
+                    if user is not None:
+                        user.mount = mount
         if self.gravity is not None:
-            if not self._imu_mounted:  # mounted sensor: its rotation is looked up once
-                self._imu_mounted = True
-                mount = self.scans.rotation(msg.frame_id, msg.stamp)
-                if mount is not None:  # else the IMU's axes are taken as the tracking frame's
-                    self.gravity.mount = mount
             self.gravity.add(msg)
+        if self.gyro is not None:
+            self.gyro.add(msg)
         if self.odometry is not None:
             if self.odometry.fusion is not None:
                 self.odometry.add(msg)
@@ -210,6 +222,7 @@ class LocalSlamStream:
             "hypotheses_chosen": dict(local.hypotheses_chosen),
             "prior_overruled": local.prior_overruled,
             "scans_without_odometry": local.scans_without_odometry,
+            "prediction": self.prediction_source(),
             "late_scans": local.late_scans,
             "gravity_alignment": (
                 {
@@ -219,6 +232,21 @@ class LocalSlamStream:
                 if self.gravity is not None
                 else None
             ),
+        }
+
+    def prediction_source(self) -> dict[str, object]:
+        """What predicted the scan poses: ``odometry`` (wheel odometry, ``fused`` with the IMU),
+        ``imu_rotation`` (no odometry: gyro rotation, translation from the last matched scans)
+        or ``constant_velocity`` (no odometry, no IMU: the last matched motion repeated)."""
+        if self.odometry is not None:
+            source = "odometry_fused_with_imu" if self.odometry.fusion is not None else "odometry"
+            return {"source": source}
+        if self.gyro is None:
+            return {"source": "constant_velocity"}
+        return {
+            "source": "imu_rotation",
+            "scans_turned_by_gyro": self.local.scans_with_imu_rotation,
+            **self.gyro.stats(),
         }
 
     def scan_mount_poses(self) -> F64:

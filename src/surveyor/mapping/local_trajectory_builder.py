@@ -28,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from surveyor.core import se2
 from surveyor.core.arrays import F64
 from surveyor.mapping.gravity_alignment import GravityEstimator
+from surveyor.mapping.imu_rotation import GyroYaw
 from surveyor.mapping.motion_filter import MotionFilter, MotionFilterOptions
 from surveyor.mapping.pose_hypotheses import (
     ODOMETRY_HEADING,
@@ -186,10 +187,12 @@ class LocalTrajectoryBuilder:
         extrapolator: PoseExtrapolator,
         gravity: GravityEstimator | None = None,
         matchers: LocalMatchers | None = None,
+        imu_rotation: GyroYaw | None = None,
     ) -> None:
         self.options = options
         self.extrapolator = extrapolator
         self.gravity = gravity
+        self.imu_rotation = imu_rotation  # turns the prediction of scans without odometry
         self.matchers = matchers or LocalMatchers.from_options(options)
         self.accumulator = RangeDataAccumulator(options.num_accumulated_range_data)
         self.submaps = ActiveSubmaps(options.submaps)
@@ -198,6 +201,8 @@ class LocalTrajectoryBuilder:
         self._match_motion: tuple[float, F64] | None = None  # (Δt, motion) of the last two
         self.num_scans = 0
         self.scans_without_odometry = 0
+        self.scans_with_imu_rotation = 0  # of those, the ones the gyro turned
+        self._gyro_turned = False  # the gyro turned this scan's prediction
         self.hypotheses_chosen: Counter[str] = Counter({name: 0 for name in RIVALS})
         self.prior_overruled = 0  # scans whose weak-prior match replaced the first
         self.late_scans = 0  # blind scans taken as delivered out of capture order
@@ -258,9 +263,14 @@ class LocalTrajectoryBuilder:
 
     def _predict(self, stamp: float, blind: bool) -> F64:
         if blind:
-            return self.extrapolator.predict_from_poses(
-                self.options.without_odometry.prediction_damping
-            )
+            damping = self.options.without_odometry.prediction_damping
+            e, gyro = self.extrapolator, self.imu_rotation
+            dyaw = None if gyro is None else gyro.yaw_between(e.last_time, stamp)
+            self._gyro_turned = dyaw is not None
+            if dyaw is not None:
+                self.scans_with_imu_rotation += 1
+                return e.predict_with_rotation(dyaw, damping)
+            return e.predict_from_poses(damping)
         return self.extrapolator.predict(stamp)
 
     def _match(
@@ -295,7 +305,8 @@ class LocalTrajectoryBuilder:
             rival = Hypothesis(POSE_ONLY, alt, m.correlative.match(grid, points, alt))
             best = self._decide(POSE_ONLY, best, rival, o.odometry_doubt_score_margin)
         turn = abs(math.remainder(best.match.pose[2] - best.prediction[2], 2 * math.pi))
-        if not blind and turn > o.rotation_doubt_angle:
+        # The heading doubt needs a measured heading: odometry's, or the gyro's when blind.
+        if (not blind or self._gyro_turned) and turn > o.rotation_doubt_angle:
             near = m.narrow_correlative.match(grid, points, best.prediction)
             heading = Hypothesis(ODOMETRY_HEADING, best.prediction, near)
             best = self._decide(ODOMETRY_HEADING, heading, best, o.rotation_doubt_score_margin)
@@ -348,6 +359,8 @@ class LocalTrajectoryBuilder:
             self.extrapolator.add_late_pose(stamp, pose)
             return  # nor does it set the motion rate used to deskew accumulated parts
         self.extrapolator.add_pose(stamp, pose)
+        if self.imu_rotation is not None:
+            self.imu_rotation.add_matched_heading(stamp, float(pose[2]))
         if self._last_match is not None:
             t0, p0 = self._last_match
             self._match_motion = (stamp - t0, se2.between(p0, pose))

@@ -43,7 +43,8 @@ class MapInputOptions(BaseModel):
     # default: what the reader knows of its robot (rover .dat), else the simulator's robot.
     wheels: WheelParams | None = None
     # Logs with an IMU: fuse it with the wheel odometry (odometry.fused_odometer) for the
-    # pose extrapolator.
+    # pose extrapolator; without odometry, its gyro turns the prediction of each scan
+    # (mapping.imu_rotation) and the last matched scans give the translation.
     fuse_imu: bool = True
     fusion: FusionConfig = Field(default_factory=FusionConfig)
 

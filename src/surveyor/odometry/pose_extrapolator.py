@@ -54,6 +54,21 @@ class PoseExtrapolator:
         d = self.damping if damping is None else damping
         return se2.compose(self._last_pose, d * self._last_delta)
 
+    @property
+    def last_time(self) -> float:
+        """Stamp of the last matched pose (NaN before the first)."""
+        return self._last_t
+
+    def predict_with_rotation(self, dyaw: float, damping: float | None = None) -> F64:
+        """The prediction without odometry when a gyro measured the heading change ``dyaw``
+        since the last pose: the last per-scan translation (scaled by ``damping``) in the last
+        pose's frame, turned by ``dyaw`` (Cartographer's extrapolator with an IMU)."""
+        if self._last_pose is None:
+            return np.zeros(3)
+        d = self.damping if damping is None else damping
+        step = np.array([d * self._last_delta[0], d * self._last_delta[1], dyaw])
+        return se2.compose(self._last_pose, step)
+
     def predict_skipping_last(self, damping: float | None = None) -> F64 | None:
         """As :meth:`predict_from_poses` from the pose before the last, as if the last scan
         had not come: delivery-time stamps put a scan captured several scans earlier between

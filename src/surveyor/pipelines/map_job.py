@@ -61,10 +61,11 @@ class MapTopics:
     fused_imu: str | None  # fused with the odometry for the prediction
     gravity_imu: str | None  # levels the scans
     transforms: list[str]
+    rotation_imu: str | None = None  # no odometry: its gyro turns the prediction
 
     def streamed(self) -> list[str]:
         out = [self.scan] + ([self.odometry] if self.odometry else []) + self.transforms
-        for imu in (self.fused_imu, self.gravity_imu):
+        for imu in (self.fused_imu, self.gravity_imu, self.rotation_imu):
             if imu is not None and imu not in out:
                 out.append(imu)
         return out
@@ -90,8 +91,10 @@ def pick_topics(src: LogSource, cfg: MapConfig, scan: str) -> MapTopics:
         wheels = odom is not None
     imu = src.pick("Imu")
     fused = imu if c.fuse_imu and odom is not None else None
+    rotation = imu if c.fuse_imu and odom is None else None
     gravity = imu if cfg.local_slam.use_imu_gravity_alignment else None
-    return MapTopics(scan, odom, wheels, fused, gravity, src.topics_of("TransformStamped"))
+    tfs = src.topics_of("TransformStamped")
+    return MapTopics(scan, odom, wheels, fused, gravity, tfs, rotation)
 
 
 def map_log(
@@ -227,6 +230,7 @@ def map_inputs(
         wheels=wheels,
         fuse_imu=topics.fused_imu is not None,
         level_with_imu=topics.gravity_imu is not None,
+        rotate_with_imu=topics.rotation_imu is not None,
         scan_filter=filters,
     )
 
@@ -269,7 +273,7 @@ def _report(
         "profile_keys": choice.changed,
         "scan_topic": topics.scan,
         "odom_topic": topics.odometry,
-        "imu_topic": topics.fused_imu,
+        "imu_topic": topics.fused_imu or topics.rotation_imu,
         "scans_read": scans_read,
         **stats,
         "wall_seconds": wall,
