@@ -7,7 +7,7 @@ DATA   ?= ../shared/data
 .PHONY: install demo test lint format bench bench-info bench-slam2d bench-odometry bench-fusion \
 	bench-sensors bench-filters bench-localization bench-localize-logs bench-localize-sim bench-fuzz \
 	bench-long-run bench-planners bench-navigation bench-baselines bench-map-measure \
-	bench-map-compare clean
+	bench-map-compare bench-lidar-imu clean
 
 install: $(VENV)/.installed
 
@@ -34,7 +34,8 @@ format: install
 
 bench: bench-info bench-slam2d bench-odometry bench-fusion bench-sensors bench-filters \
 	bench-localization bench-localize-logs bench-localize-sim bench-fuzz bench-long-run \
-	bench-planners bench-navigation bench-baselines bench-map-measure bench-map-compare
+	bench-planners bench-navigation bench-baselines bench-map-measure bench-map-compare \
+	bench-lidar-imu
 
 bench-info: install
 	$(PY) benchmarks/bench_info.py --data $(DATA)
@@ -77,6 +78,9 @@ bench-navigation: install
 
 bench-map-compare: install
 	$(PY) benchmarks/bench_map_compare.py --data $(DATA)
+
+bench-lidar-imu: install
+	$(PY) benchmarks/bench_lidar_imu.py
 
 bench-map-measure: install
 	$(PY) benchmarks/bench_map_measure.py --data $(DATA)
