@@ -26,7 +26,9 @@ PRODUCTS = {
     "scan_poses.tum",
     "report.json",
 }
-GRAPH_ONLY = {"state.npz", "scan_poses_graph.tum"}
+# graph SLAM only: its saved state, its graph poses, and the MCAP of its run (the baselines
+# write no run.mcap yet)
+GRAPH_ONLY = {"state.npz", "scan_poses_graph.tum", "run.mcap"}
 
 
 @pytest.fixture(scope="module")

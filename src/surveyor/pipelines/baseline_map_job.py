@@ -43,23 +43,18 @@ from surveyor.pipelines.log_source import LogSource, time_window
 from surveyor.pipelines.map_job import (
     MappingResult,
     Progress,
+    choose_inputs,
     map_inputs,
-    pick_scan_topic,
-    pick_topics,
     repair_summary,
 )
 from surveyor.pipelines.products import Products
 from surveyor.pipelines.profiles import (
     AUTO,
     ProfileChoice,
-    ScanStampProperties,
-    choose_map_profile,
-    with_profile,
 )
 from surveyor.pipelines.read_loss import read_loss
 from surveyor.pipelines.scan_filters import scan_filter
 from surveyor.sensors.scan_points import RangeData
-from surveyor.sensors.stamp_quality import burst_fraction
 
 BASELINES = ("hector", "odometry")
 ODOMETRY_INSERT_DISTANCE = 0.2  # m: the odometry map takes a scan after this much travel
@@ -204,12 +199,8 @@ def baseline_map_log(
     wall0 = time.perf_counter()
     products = Products(out_dir)
     with LogSource(path, echo=cfg.input.echo) as src:
-        scan = pick_scan_topic(src, cfg)
-        scan_stamps = src.stamps(scan)
-        stamps = ScanStampProperties(scan, burst_fraction(scan_stamps))
-        choice = choose_map_profile(profile, stamps, cfg.input.burst_threshold)
-        cfg = with_profile(cfg, choice)
-        topics = pick_topics(src, cfg, scan)
+        scan_stamps, stamps, choice, cfg, topics = choose_inputs(src, cfg, profile)
+        scan = topics.scan
         if method == "odometry" and topics.odometry is None:
             raise InputError(str(path), "--method odometry needs an odometry topic; there is none")
         if on_profile is not None:

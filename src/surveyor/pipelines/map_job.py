@@ -97,6 +97,19 @@ def pick_topics(src: LogSource, cfg: MapConfig, scan: str) -> MapTopics:
     return MapTopics(scan, odom, wheels, fused, gravity, tfs, rotation)
 
 
+def choose_inputs(
+    src: LogSource, cfg: MapConfig, profile: str
+) -> tuple[Any, ScanStampProperties, ProfileChoice, MapConfig, MapTopics]:
+    """The scan topic's stamps and their properties, the profile they choose, the configuration
+    with that profile, and the topics to map from (picked after the profile: it may drop some)."""
+    scan = pick_scan_topic(src, cfg)
+    scan_stamps = src.stamps(scan)
+    stamps = ScanStampProperties(scan, burst_fraction(scan_stamps))
+    choice = choose_map_profile(profile, stamps, cfg.input.burst_threshold)
+    cfg = with_profile(cfg, choice)
+    return scan_stamps, stamps, choice, cfg, pick_topics(src, cfg, scan)
+
+
 def map_log(
     path: str | Path,
     out_dir: str | Path,
@@ -142,12 +155,7 @@ def _map_graph(
     wall0 = time.perf_counter()
     products = Products(out_dir)
     with LogSource(path, echo=cfg.input.echo) as src:
-        scan = pick_scan_topic(src, cfg)
-        scan_stamps = src.stamps(scan)
-        stamps = ScanStampProperties(scan, burst_fraction(scan_stamps))
-        choice = choose_map_profile(profile, stamps, cfg.input.burst_threshold)
-        cfg = with_profile(cfg, choice)  # before the other topics: the profile may drop some
-        topics = pick_topics(src, cfg, scan)
+        scan_stamps, stamps, choice, cfg, topics = choose_inputs(src, cfg, profile)
         if on_profile is not None:
             on_profile(choice)
         products.config(cfg)  # as used, with the profile
