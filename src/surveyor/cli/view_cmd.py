@@ -3,6 +3,7 @@ live to Foxglove (ws://127.0.0.1:PORT; loopback only), until Ctrl-C."""
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 from typing import Annotated
 
@@ -29,17 +30,21 @@ def view_cmd(dir: DirArg, port: PortOpt = 8765, rate: RateOpt = 1.0, loop: LoopO
         if not 0 <= port <= 65535:
             raise ConfigError(f"--port {port}: expected 0..65535")
         replay = McapReplay(dir, port=port, rate=rate)
+        # Ctrl-C only asks the replay to end: a KeyboardInterrupt raised inside one of
+        # foxglove's native calls could leave the server half closed
+        previous = signal.signal(signal.SIGINT, lambda _s, _f: replay.request_stop())
         try:
             bound = replay.start()
             say(f"serving {replay.path} on ws://{HOST}:{bound} ({', '.join(replay.stats.topics)})")
             say("open it in Foxglove: Open connection → Foxglove WebSocket; Ctrl-C stops")
             stats = replay.run(loop=loop)
-            say(f"sent {stats.messages} messages; serving the latched ones until Ctrl-C")
-            replay.serve()
-        except KeyboardInterrupt:
+            if not replay.stopping:
+                say(f"sent {stats.messages} messages; serving the latched ones until Ctrl-C")
+                replay.serve()
             say(f"stopped after {replay.stats.messages} messages")
         finally:
             replay.stop()
+            signal.signal(signal.SIGINT, previous)
 
 
 def register(app: typer.Typer) -> None:

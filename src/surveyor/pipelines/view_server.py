@@ -56,6 +56,10 @@ class McapReplay:
         self.rate = rate
         self.stats = ReplayStats()
         self._stop = threading.Event()
+        # foxglove's objects may not be used from two threads at once (a log from the replay
+        # thread while another closes the server raises "Already mutably borrowed"): sends and
+        # the close hold this lock
+        self._lock = threading.Lock()
         self._resend = threading.Event()
         self._server: Any = None
         self._ctx: Any = None
@@ -154,12 +158,13 @@ class McapReplay:
                 yield channel.id, message.data, message.log_time
 
     def _send(self, cid: int, data: bytes, log_time: int) -> None:
-        server = self._server
-        if server is None:  # stopped meanwhile
-            return
-        self._channels[cid].log(data, log_time=log_time)
-        server.broadcast_time(log_time)
-        self.stats.messages += 1
+        with self._lock:
+            server = self._server
+            if server is None:  # stopped meanwhile
+                return
+            self._channels[cid].log(data, log_time=log_time)
+            server.broadcast_time(log_time)
+            self.stats.messages += 1
 
     def _send_latched_if_asked(self) -> None:
         if self._resend.is_set():
@@ -167,9 +172,18 @@ class McapReplay:
             for cid, (data, log_time) in list(self._latched.items()):
                 self._send(cid, data, log_time)
 
+    def request_stop(self) -> None:
+        """Make :meth:`run` / :meth:`serve` return (safe from a signal handler)."""
+        self._stop.set()
+
+    @property
+    def stopping(self) -> bool:
+        return self._stop.is_set()
+
     def stop(self) -> None:
         """End :meth:`run` / :meth:`serve` and close the server (idempotent)."""
         self._stop.set()
-        if self._server is not None:
-            self._server.stop()
-            self._server = None
+        with self._lock:
+            if self._server is not None:
+                self._server.stop()
+                self._server = None
