@@ -18,15 +18,13 @@ import datetime as dt
 import json
 import os
 import platform
-import subprocess
-import sys
-import time
 from pathlib import Path
 
+from bench_cli import load_average as _load
+from bench_cli import run_surveyor as _run
 from results_file import write_section
 
 SECTION = "## LiDAR + IMU without odometry (bench-lidar-imu)"
-SURVEYOR = str(Path(sys.executable).with_name("surveyor"))
 FAST = ["--set", "robot.max_yaw_rate=2.5", "--set", "robot.max_yaw_accel=8"]
 FAST += ["--set", "lidar.beams=180"]
 SCENARIOS = {
@@ -39,18 +37,6 @@ VARIANTS = {
     "LiDAR + IMU": [],
     "LiDAR + gyro (no leveling)": ["--set", "local_slam.use_imu_gravity_alignment=false"],
 }
-
-
-def _load() -> str:
-    return f"{os.getloadavg()[0]:.1f}"
-
-
-def _run(*args: str) -> tuple[str, float]:
-    t0 = time.perf_counter()
-    done = subprocess.run([SURVEYOR, *args], capture_output=True, text=True)
-    if done.returncode != 0:
-        raise SystemExit(f"surveyor {' '.join(args)} failed:\n{done.stderr}")
-    return done.stdout, time.perf_counter() - t0
 
 
 def _scenario(out: Path, k: int, sim_args: list[str]) -> list[dict]:

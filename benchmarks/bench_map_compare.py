@@ -21,27 +21,13 @@ import datetime as dt
 import json
 import os
 import platform
-import subprocess
-import sys
-import time
 from pathlib import Path
 
+from bench_cli import load_average as _load
+from bench_cli import run_surveyor as _run
 from results_file import write_section
 
 SECTION = "## Map comparison (bench-map-compare)"
-SURVEYOR = str(Path(sys.executable).with_name("surveyor"))
-
-
-def _load() -> str:
-    return f"{os.getloadavg()[0]:.1f}"
-
-
-def _run(*args: str) -> tuple[str, float]:
-    t0 = time.perf_counter()
-    done = subprocess.run([SURVEYOR, *args], capture_output=True, text=True)
-    if done.returncode != 0:
-        raise SystemExit(f"surveyor {' '.join(args)} failed:\n{done.stderr}")
-    return done.stdout, time.perf_counter() - t0
 
 
 def _map(out: Path, name: str, log: Path, extra: list[str], reuse: bool) -> tuple[Path, str]:

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from bench_cli import load_average as _load
 from results_file import write_section
 from scipy import ndimage
 
@@ -36,10 +37,6 @@ from surveyor.pipelines.navigation_stack import robot_spec
 from surveyor.pipelines.navigation_world import load_world
 
 SECTION = "## Navigation (bench-navigation)"
-
-
-def _load() -> str:
-    return f"{os.getloadavg()[0]:.1f}"
 
 
 def bench_barn(data: Path, out: Path) -> dict[str, Any]:
