@@ -23,6 +23,7 @@ from surveyor.io.map_files import OccupancyMap
 from surveyor.viz.map_overlay import (
     _add_scale_bar,
     _draw_map,
+    _figure_size,
     _frame_view,
     _map_axes,
     _view_box,
@@ -78,8 +79,7 @@ def plot_localization(
     clouds = [(lbl, to_grid_frame(_xy(p, f"particles {lbl!r}"), origin)) for lbl, p in snapshots]
     lo, hi = _view_box(occupancy, [est, *([] if gt is None else [gt]), *(c for _, c in clouds)])
     w, h = float(hi[0] - lo[0]), float(hi[1] - lo[1])
-    scale = max_inches / max(w, h)
-    size = (max(w * scale, 3.0) + 0.95, max(h * scale, 3.0) + (1.05 if title else 0.75))
+    size = _figure_size(w, h, max_inches, bool(title))
     fig = plt.figure(figsize=size, dpi=dpi)
     try:
         ax = _map_axes(fig, size, bool(title))

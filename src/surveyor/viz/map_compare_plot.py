@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from surveyor.io.map_files import OccupancyMap
-from surveyor.viz.map_overlay import _add_scale_bar, _frame_view
+from surveyor.viz.map_overlay import _add_scale_bar, _figure_size, _frame_view, _map_axes
 
 A_COLOUR = (0.12, 0.47, 0.71)  # matplotlib blue
 B_COLOUR = (1.0, 0.5, 0.05)  # matplotlib orange
@@ -55,11 +55,10 @@ def plot_map_comparison(
     out = Path(out)
     ox, oy, _ = a.origin
     w, h = a.width * a.resolution, a.height * a.resolution
-    scale = max_inches / max(w, h)
-    size = (max(w * scale, 3.0) + 0.95, max(h * scale, 3.0) + (1.05 if title else 0.75))
+    size = _figure_size(w, h, max_inches, bool(title))
     fig = plt.figure(figsize=size, dpi=dpi)
     try:
-        ax = fig.add_axes((0.75 / size[0], 0.55 / size[1], 1 - 0.95 / size[0], 1 - 1.05 / size[1]))
+        ax = _map_axes(fig, size, bool(title))
         ax.imshow(
             overlay_image(a.grid, b_in_a, threshold),
             origin="lower",

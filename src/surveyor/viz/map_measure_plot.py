@@ -14,6 +14,7 @@ from surveyor.io.map_files import OccupancyMap
 from surveyor.viz.map_overlay import (
     _add_scale_bar,
     _draw_map,
+    _figure_size,
     _frame_view,
     _map_axes,
     _map_extent,
@@ -42,8 +43,7 @@ def plot_map_measure(
     out = Path(out)
     x0, x1, y0, y1 = _map_extent(occ)
     w, h = x1 - x0, y1 - y0
-    scale = max_inches / max(w, h)
-    size = (max(w * scale, 3.0) + 0.95, max(h * scale, 3.0) + (1.05 if title else 0.75))
+    size = _figure_size(w, h, max_inches, bool(title))
     fig = plt.figure(figsize=size, dpi=dpi)
     g = lambda xy: to_grid_frame(np.asarray(xy, dtype=np.float64).reshape(-1, 2), occ.origin)  # noqa: E731
     try:

@@ -111,8 +111,7 @@ def plot_map_overlay(
     grid_paths = [to_grid_frame(np.asarray(p.xy, dtype=np.float64), occ.origin) for p in paths]
     lo, hi = _view_box(occ, grid_paths)
     w, h = float(hi[0] - lo[0]), float(hi[1] - lo[1])
-    scale = max_inches / max(w, h)
-    size = (max(w * scale, 3.0) + 0.95, max(h * scale, 3.0) + (1.05 if title else 0.75))
+    size = _figure_size(w, h, max_inches, bool(title))
     fig = plt.figure(figsize=size, dpi=dpi)
     try:
         ax = _map_axes(fig, size, bool(title))
@@ -152,6 +151,13 @@ def _view_box(occ: OccupancyMap, grid_paths: Sequence[F64]) -> tuple[F64, F64]:
             lo, hi = np.minimum(lo, ok.min(axis=0)), np.maximum(hi, ok.max(axis=0))
     pad = 0.03 * float(max(hi - lo))
     return lo - pad, hi + pad
+
+
+def _figure_size(w: float, h: float, max_inches: float, titled: bool) -> tuple[float, float]:
+    """Inches for a ``w`` × ``h`` m view whose longer side gets ``max_inches`` (at least 3),
+    plus the margins :func:`_map_axes` leaves for the tick labels and a title."""
+    scale = max_inches / max(w, h)
+    return (max(w * scale, 3.0) + 0.95, max(h * scale, 3.0) + (1.05 if titled else 0.75))
 
 
 def _map_axes(fig: Figure, size: tuple[float, float], titled: bool) -> Axes:
