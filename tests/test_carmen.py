@@ -234,6 +234,22 @@ def test_stamps_too_coarse_to_order_are_replaced_by_file_order(tmp_path: Path) -
     assert any("stamped by file order" in p for p in r.report.problems)
 
 
+def test_a_log_stamped_all_zero_is_stamped_by_file_order(tmp_path: Path) -> None:
+    lines = [
+        "ODOM 0 0 0 0 0 0 0 host 0",
+        "FLASER 2 1.0 2.0 0 0 0 0 0 0 0 host 0",
+        "ODOM 0.1 0 0 0 0 0 0 host 0",
+        "FLASER 2 1.0 2.0 0.1 0 0 0.1 0 0 0 host 0",
+    ]
+    with CarmenReader(write_log(tmp_path / "zero.log", lines)) as r:
+        got = [(topic, m.stamp) for topic, m in r.messages(["/odom", "/scan"])]
+    assert [topic for topic, _ in got] == ["/odom", "/scan", "/odom", "/scan"]
+    stamps = np.array([s for _, s in got])
+    assert np.all(np.diff(stamps) > 0)
+    assert r.report.total_skipped == 0
+    assert any("every record is stamped 0 s" in p for p in r.report.problems)
+
+
 def test_exact_stamps_are_left_alone(tmp_path: Path) -> None:
     lines = [odom(0, 0, 0, 976052857.337284), odom(0, 0, 0, 976052857.5)]
     with CarmenReader(write_log(tmp_path / "fine.log", lines)) as r:

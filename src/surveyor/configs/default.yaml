@@ -15,6 +15,8 @@ input:  # which topics and frames the job reads, and how odometry enters
   end: null  # s after the log's first stamp up to which messages are used; null: to the end
   odometry_constraints: true  # odometry constraints between consecutive nodes in the pose graph
   burst_threshold: 0.1  # fraction of scan stamps in bursts above which they are taken as delivery times: chooses delivery_time_stamps
+  sparse_step_threshold: 0.2  # m, median odometry distance between moving scans above which they count as sparse: chooses sparse_scans
+  sparse_turn_threshold: 0.08726646259971647  # rad (5°), median odometry turn between moving scans above which they count as sparse
   odometry_time_offset: auto  # s added to the odometry stamps; auto: estimated from the matched scans as the log goes on
   odometry_lag:  # estimate of the odometry stamp lag (odometry_time_offset: auto) from scan-matched headings
     max_lag: 0.5  # s, candidate lags searched on both sides of zero

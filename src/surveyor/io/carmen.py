@@ -93,6 +93,13 @@ _COARSE_S = 0.01
 _RECORD_STEP_S = 0.05
 
 
+def _positive(token: str) -> bool:
+    try:
+        return float(token) > 0.0
+    except ValueError:
+        return False
+
+
 def _open_text(path: Path) -> IO[str]:
     """Text stream of a plain or gzip'd file (by magic bytes, not by name)."""
     with path.open("rb") as f:
@@ -138,6 +145,7 @@ class CarmenReader:
         self._clock = -math.inf
         self._tf_sent: set[int] = set()
         self._record_counts: Counter[str] | None = None
+        self._stamped = False  # some record carries a stamp above 0 (set by _count_records)
         self._streams: list[IO[str]] = []
 
     # -- LogReader protocol -------------------------------------------------------------------
@@ -207,10 +215,14 @@ class CarmenReader:
                 head = line.split(None, 1)
                 if head and RECORD_NAME.match(head[0]):
                     counts[head[0]] += 1
+                    tok = line.split()
                     if head[0] == "PARAM":
-                        tok = line.split()
                         if len(tok) >= 3:
                             self.params.setdefault(tok[1], tok[2])
+                    elif not self._stamped and len(tok) >= 4:
+                        self._stamped = _positive(
+                            tok[-3] if self.stamp_source == "ipc" else tok[-1]
+                        )
             self.report = saved
             self._record_counts = counts
         return self._record_counts
@@ -223,7 +235,16 @@ class CarmenReader:
         self._clock = -math.inf
         self._tf_sent = set()
         synthetic = -math.inf  # the last record-order stamp given, when stamps are coarse
+        self._count_records()
         noted = False
+        if not self._stamped:
+            # Every stamp is 0 (some public logs were written so): file order is the only
+            # time there is, so every record is stamped by it.
+            noted = True
+            self.report.note(
+                f"every record is stamped 0 s: records are stamped by file order instead, "
+                f"{_RECORD_STEP_S} s apart"
+            )
         for n, line in self._lines():
             tok = line.split()
             if not tok or tok[0].startswith("#"):
@@ -238,7 +259,12 @@ class CarmenReader:
                 continue
             stamp, msgs = out
             token = tok[-3] if self.stamp_source == "ipc" else tok[-1]  # as _stamp reads it
-            if stamp > 0.0 and (step := stamp_resolution(token)) > _COARSE_S:
+            if not self._stamped:
+                synthetic = max(0.0, synthetic + _RECORD_STEP_S)
+                stamp = synthetic
+                for _, msg in msgs:
+                    msg.stamp = stamp
+            elif stamp > 0.0 and (step := stamp_resolution(token)) > _COARSE_S:
                 if not noted:
                     noted = True
                     self.report.note(

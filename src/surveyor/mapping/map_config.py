@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -35,6 +36,10 @@ class MapInputOptions(BaseModel):
     # Above this fraction of scan stamps arriving in bursts, the log is taken to carry
     # delivery-time stamps and the delivery_time_stamps profile is chosen.
     burst_threshold: float = Field(0.1, ge=0.0, le=1.0)
+    # Median distance (m) / turn (rad) between consecutive moving scans, by odometry, above
+    # which the scans count as sparse and the sparse_scans profile is chosen.
+    sparse_step_threshold: float = Field(0.2, gt=0.0)
+    sparse_turn_threshold: float = Field(math.radians(5.0), gt=0.0)
     # Seconds added to the odometry stamps; "auto" estimates them from the matched scans as the
     # log goes on (mapping.odometry_lag).
     odometry_time_offset: Literal["auto"] | float = "auto"

@@ -16,8 +16,9 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from surveyor.core.arrays import F64
 from surveyor.core.errors import InputError
-from surveyor.core.messages import EchoMode, Message
+from surveyor.core.messages import EchoMode, Message, Odometry
 from surveyor.io.log_reader import LogReader, TopicInfo, open_log, timed_messages, topic_list
 from surveyor.io.read_report import ReadReport
 from surveyor.sensors.clock_sync import ClockOffset, SampleCollector
@@ -205,6 +206,17 @@ class LogSource:
         """Every header stamp on ``topic`` (an extra pass over that topic alone)."""
         with self._side_pass():
             return [m.stamp for _, m in self.reader.messages([topic])]
+
+    def odometry_poses(self, topic: str) -> tuple[list[float], list[F64]]:
+        """Stamps and planar poses of the Odometry messages on ``topic`` (an extra pass)."""
+        stamps: list[float] = []
+        poses: list[F64] = []
+        with self._side_pass():
+            for _, m in self.reader.messages([topic]):
+                if isinstance(m, Odometry):
+                    stamps.append(m.stamp)
+                    poses.append(m.pose2d)
+        return stamps, poses
 
     @contextmanager
     def _side_pass(self) -> Iterator[None]:

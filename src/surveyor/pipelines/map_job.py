@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -31,12 +31,14 @@ from surveyor.pipelines.profiles import (
     AUTO,
     ProfileChoice,
     ScanStampProperties,
+    SparseThresholds,
     choose_map_profile,
     with_profile,
 )
 from surveyor.pipelines.read_loss import read_loss
 from surveyor.pipelines.run_timeline import DEFAULT_EVERY, RunTimeline
 from surveyor.pipelines.scan_filters import scan_filter
+from surveyor.sensors.scan_spacing import ScanSpacing, scan_spacing
 from surveyor.sensors.stamp_quality import burst_fraction
 
 if TYPE_CHECKING:
@@ -97,6 +99,14 @@ def pick_topics(src: LogSource, cfg: MapConfig, scan: str) -> MapTopics:
     return MapTopics(scan, odom, wheels, fused, gravity, tfs, rotation)
 
 
+def measure_spacing(src: LogSource, cfg: MapConfig, scan_stamps: list[float]) -> ScanSpacing | None:
+    """How far apart the scans are by the odometry topic (None without one)."""
+    odom = src.pick("Odometry", cfg.input.odom_topic) if cfg.input.use_odometry else None
+    if odom is None:
+        return None
+    return scan_spacing(scan_stamps, *src.odometry_poses(odom))
+
+
 def choose_inputs(
     src: LogSource, cfg: MapConfig, profile: str
 ) -> tuple[Any, ScanStampProperties, ProfileChoice, MapConfig, MapTopics]:
@@ -104,8 +114,11 @@ def choose_inputs(
     with that profile, and the topics to map from (picked after the profile: it may drop some)."""
     scan = pick_scan_topic(src, cfg)
     scan_stamps = src.stamps(scan)
-    stamps = ScanStampProperties(scan, burst_fraction(scan_stamps))
-    choice = choose_map_profile(profile, stamps, cfg.input.burst_threshold)
+    stamps = ScanStampProperties(
+        scan, burst_fraction(scan_stamps), measure_spacing(src, cfg, scan_stamps)
+    )
+    sparse = SparseThresholds(cfg.input.sparse_step_threshold, cfg.input.sparse_turn_threshold)
+    choice = choose_map_profile(profile, stamps, cfg.input.burst_threshold, sparse)
     cfg = with_profile(cfg, choice)
     return scan_stamps, stamps, choice, cfg, pick_topics(src, cfg, scan)
 
@@ -208,6 +221,7 @@ def _map_graph(
         sensors=sensor_report,
         warnings=warnings,
         scan_stamp_burst_fraction=stamps.burst_fraction,
+        scan_spacing=None if stamps.spacing is None else asdict(stamps.spacing),
         timeline=timeline.to_report(),
     )
     products.report(report)

@@ -9,6 +9,7 @@ back.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TypeVar
 
@@ -16,12 +17,14 @@ from pydantic import BaseModel
 
 from surveyor.core.config import apply_profile
 from surveyor.core.config_docs import profile_data, profile_names
+from surveyor.sensors.scan_spacing import ScanSpacing
 
 M = TypeVar("M", bound=BaseModel)
 
 AUTO = "auto"
 NONE = "none"
 DELIVERY_TIME_STAMPS = "delivery_time_stamps"
+SPARSE_SCANS = "sparse_scans"
 
 
 @dataclass
@@ -30,6 +33,15 @@ class ScanStampProperties:
 
     topic: str
     burst_fraction: float  # share of consecutive scan-stamp gaps under 0.2 × the median gap
+    spacing: ScanSpacing | None = None  # motion between scans by odometry; None: no odometry
+
+
+@dataclass(frozen=True)
+class SparseThresholds:
+    """Median motion between moving scans above which the log counts as sparse."""
+
+    step_m: float = 0.2
+    turn_rad: float = 0.08726646259971647
 
 
 @dataclass
@@ -44,9 +56,13 @@ class ProfileChoice:
 
 
 def choose_map_profile(
-    requested: str, stamps: ScanStampProperties, burst_threshold: float
+    requested: str,
+    stamps: ScanStampProperties,
+    burst_threshold: float,
+    sparse: SparseThresholds | None = None,
 ) -> ProfileChoice:
-    """The profile a mapping run uses: ``requested`` unless it is ``auto``."""
+    """The profile a mapping run uses: ``requested`` unless it is ``auto``. Bursty stamps
+    choose delivery_time_stamps; else scans far apart (``sparse``) choose sparse_scans."""
     if requested == NONE:
         return ProfileChoice(None, ["asked for with --profile none"])
     if requested != AUTO:
@@ -61,13 +77,21 @@ def choose_map_profile(
                 "times, not capture times"
             ],
         )
-    return ProfileChoice(
-        None,
-        [
-            f"{stamps.burst_fraction:.0%} of the scan stamps on {stamps.topic} come in bursts, "
-            f"within input.burst_threshold {burst_threshold:.0%}"
-        ],
-    )
+    reasons = [
+        f"{stamps.burst_fraction:.0%} of the scan stamps on {stamps.topic} come in bursts, "
+        f"within input.burst_threshold {burst_threshold:.0%}"
+    ]
+    sp, limits = stamps.spacing, sparse or SparseThresholds()
+    if sp is not None:
+        far = sp.step_m > limits.step_m or sp.turn_rad > limits.turn_rad
+        verdict = "over" if far else "within"
+        reasons.append(
+            f"{sp.describe()}, {verdict} input.sparse_step_threshold {limits.step_m:g} m / "
+            f"input.sparse_turn_threshold {math.degrees(limits.turn_rad):g}°"
+        )
+        if far:
+            return ProfileChoice(SPARSE_SCANS, reasons[::-1])
+    return ProfileChoice(None, reasons)
 
 
 def with_profile(cfg: M, choice: ProfileChoice) -> M:

@@ -1,0 +1,13 @@
+# Profile sparse_scans: consecutive scans are far apart (a log that kept about one scan per metre
+# or per tens of degrees, or a slow scan rate). Chosen when the median odometry motion between
+# moving scans exceeds input.sparse_step_threshold or input.sparse_turn_threshold; `--profile none`
+# maps without it, `--set` overrides any key here.
+local_slam:
+  submaps:
+    num_range_data: 20  # each scan stands for a metre or more of travel: 20 of them span what 90 dense ones do
+    range_data_inserter:
+      hit_probability: 0.75  # a wall cell is seen by a few scans, not tens: each hit must count for more
+      miss_probability: 0.45  # the same for the free cells the rays cross
+pose_graph:
+  constraint_builder:
+    sampling_ratio: 1.0  # few nodes per metre: search every node against the submaps near it
