@@ -65,3 +65,18 @@ def ate(
     trans = np.linalg.norm(e[:, :3, 3] - r[:, :3, 3], axis=1)
     rot = se3.rotation_angle(np.swapaxes(r[:, :3, :3], 1, 2) @ e[:, :3, :3])
     return AteResult(est.stamps[ia], trans, rot, align, m, s, len(est) - len(ia))
+
+
+def ate_in_order(est: Trajectory, ref_poses: NDArray[np.float64], align: Alignment) -> AteResult:
+    """ATE of ``est`` (time-sorted) against planar ``ref_poses`` ``(N, 3)`` paired by order: for
+    logs whose stamps cannot pair them (coarse or all-zero stamps kept in file order)."""
+    est = est.sorted()
+    ref = np.asarray(ref_poses, dtype=np.float64).reshape(-1, 3)
+    if len(est) != len(ref):
+        raise SurveyorError(f"{len(est)} poses to pair in order with {len(ref)} reference poses")
+    truth = Trajectory(
+        est.stamps.copy(),
+        np.column_stack([ref[:, :2], np.zeros(len(ref))]),
+        se3.yaw_to_quat(ref[:, 2]),
+    )
+    return ate(est, truth, align, max_diff=0.0)

@@ -1,0 +1,292 @@
+"""The robustness suite: SLAM with the single default configuration on logs made harder than
+the ones it was tuned on, each scored against a truth.
+
+- CARMEN corrected logs (about one scan per metre) as they are, with perfect odometry, and with
+  that odometry replaced by a seeded corruption of the corrected motion (2 % scale, 0.5°/m
+  heading bias, 5 % translation noise, 5 % + 0.005 rad/m rotation noise; two seeds each) —
+  truth: the corrected poses, scored as ATE at the scanner (scans paired in file order);
+- the aces corrected log with every stamp written as 0 — it must map in file order;
+- the three Freiburg benchmark bags thinned to 1.2 Hz with three stretches cut out (30, 90 and
+  200 s), and with the laser moved 0.2 m ahead of base_link — truth: their relations at the
+  scanner, as a ratio to the full-rate run on the same relations.
+
+Every map is also compared with a reference map (the corrected poses' map for CARMEN logs, the
+full-rate run's map for the bags) by ``surveyor compare-maps``: a doubled or rotated corridor
+puts walls far from the reference's. Replaces the ``## Robustness suite (bench-robustness)``
+section of ``benchmarks/RESULTS.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from bench_cli import load_average, run_surveyor
+from results_file import write_section
+
+from surveyor.eval.ate import ate_in_order
+from surveyor.eval.choices import Alignment
+from surveyor.eval.relation_metric import relation_errors
+from surveyor.io.carmen_variant import read_flaser_poses, write_carmen_variant
+from surveyor.io.relations_file import read_relations
+from surveyor.io.tum import read_tum
+from surveyor.pipelines.log_variants import LogVariant, write_log_variant
+from surveyor.sim.odometry_corruption import OdometryCorruption, corrupt_trajectory
+
+SECTION = "## Robustness suite (bench-robustness)"
+OUT = Path(__file__).resolve().parent / "out" / "robustness"
+# name: (file stem in carmen/, better of open_karto and GMapping on the corrupted log, m)
+CARMEN = {
+    "intel": ("intel", 0.072),
+    "aces": ("aces", 0.57),
+    "csail": ("csail", 0.14),
+    "fr079": ("freiburg-079", 0.065),
+}
+BAGS = ("intel", "aces", "fr079")
+SEEDS = (1, 2)
+THIN_HZ = 1.2
+CUT_LENGTHS = (30.0, 90.0, 200.0)  # s, cut at 1/4, 1/2 and 3/4 of the log
+LEVER_ARM = 0.2  # m
+PERFECT_MUST = 0.05  # m ATE, corrected logs with their own odometry
+GOAL = 0.10  # m ATE, corrupted odometry
+THIN_MUST, LEVER_MUST = 2.0, 1.1  # ratios to the full-rate relation error
+WALLS_MUST = 0.2  # m, 95th percentile of wall distance to the reference map
+
+
+@dataclass
+class Run:
+    name: str
+    log: Path
+    out: Path
+    args: tuple[str, ...] = ()
+    wall: float = 0.0
+    report: dict[str, object] = field(default_factory=dict)
+
+
+def map_run(run: Run) -> Run:
+    _, run.wall = run_surveyor("map", str(run.log), "-o", str(run.out), "--quiet", *run.args)
+    run.report = json.loads((run.out / "report.json").read_text())
+    return run
+
+
+def run_all(runs: list[Run], workers: int) -> None:
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        for r in pool.map(map_run, runs):
+            print(f"  {r.name}: {r.wall:.0f} s, profile {r.report.get('profile')}", flush=True)
+
+
+def walls_p95(reference: Path, mapped: Path) -> tuple[float, float]:
+    """(p95 wall distance of ``mapped`` to ``reference`` in m, SSIM) after alignment."""
+    out, _ = run_surveyor(
+        "compare-maps", str(reference / "map.yaml"), str(mapped / "map.yaml"), "--json"
+    )
+    c = json.loads(out)
+    return float(c["distance_b_to_a_p95_m"]), float(c["ssim"])
+
+
+# --- CARMEN cases ---------------------------------------------------------------------------
+
+
+def carmen_truth(data: Path, stem: str) -> tuple[Path, np.ndarray]:
+    src = data / "carmen" / f"{stem}-corrected.log.gz"
+    return src, read_flaser_poses(src)[1]
+
+
+def scanner_ate(out: Path, truth: np.ndarray) -> tuple[float, float]:
+    """(mean, RMSE) ATE in m of ``out``'s scan poses against ``truth`` (SE(2) fit), the scans
+    paired in file order (the logs' stamps can be coarse or zero, the order is not)."""
+    s = ate_in_order(read_tum(out / "scan_poses.tum"), truth, Alignment.SE2).summary()
+    return float(s["ate_mean_m"]), float(s["ate_rmse_m"])
+
+
+def carmen_runs(data: Path) -> tuple[list[Run], dict[str, np.ndarray]]:
+    cases = OUT / "cases"
+    cases.mkdir(parents=True, exist_ok=True)
+    runs: list[Run] = []
+    truths: dict[str, np.ndarray] = {}
+    for name, (stem, _peer) in CARMEN.items():
+        src, truth = carmen_truth(data, stem)
+        truths[name] = truth
+        runs.append(
+            Run(f"reference/{name}", src, OUT / "reference" / name, ("--method", "odometry"))
+        )
+        runs.append(Run(f"perfect/{name}", src, OUT / "perfect" / name))
+        for seed in SEEDS:
+            log = cases / f"{name}-corrupt-s{seed}.log"
+            write_carmen_variant(src, log, corrupt_trajectory(truth, OdometryCorruption(), seed))
+            runs.append(Run(f"corrupt/{name}/s{seed}", log, OUT / "corrupt" / f"{name}-s{seed}"))
+    zero = cases / "aces-zero-stamps.log"
+    write_carmen_variant(data / "carmen" / "aces-corrected.log.gz", zero, zero_stamps=True)
+    runs.append(Run("zero/aces", zero, OUT / "zero" / "aces"))
+    return runs, truths
+
+
+def carmen_table(runs: dict[str, Run], truths: dict[str, np.ndarray]) -> list[str]:
+    rows = [
+        "| log | odometry | profile | ATE mean (m) | ATE RMSE (m) | target (m) | walls p95 (m) | loop closures | wall (s) |",
+        "|---|---|---|---:|---:|---|---:|---:|---:|",
+    ]
+    misses: list[str] = []
+    for name, (_stem, peer) in CARMEN.items():
+        ref = runs[f"reference/{name}"].out
+        keys = [(f"perfect/{name}", "perfect", f"≤ {PERFECT_MUST}")]
+        keys += [
+            (f"corrupt/{name}/s{s}", f"corrupted, seed {s}", f"≤ {peer} (peer), goal ≤ {GOAL}")
+            for s in SEEDS
+        ]
+        if name == "aces":
+            keys.append(("zero/aces", "perfect, stamps all 0", f"≤ {PERFECT_MUST}"))
+        for key, what, target in keys:
+            r = runs[key]
+            mean, rmse = scanner_ate(r.out, truths[name])
+            p95, _ = walls_p95(ref, r.out)
+            limit = PERFECT_MUST if what.startswith("perfect") else peer
+            if mean > limit:
+                misses.append(f"{key} {mean:.3f} m > {limit}")
+            if p95 > WALLS_MUST:
+                misses.append(f"{key} walls p95 {p95:.2f} m > {WALLS_MUST}")
+            rows.append(
+                f"| {name} | {what} | {r.report.get('profile') or 'none'} | {mean:.3f} | {rmse:.3f} | "
+                f"{target} | {p95:.3f} | {r.report.get('loop_closure_constraints')} | {r.wall:.0f} |"
+            )
+    zero = runs["zero/aces"].report
+    rows.append("")
+    rows.append(
+        f"All-zero stamps (aces): {zero.get('scans_used')} of {len(truths['aces'])} scans mapped; "
+        f"the report says: {next((p for p in zero.get('problems', []) if 'stamped 0' in str(p)), 'nothing')}"
+    )
+    return rows + [""] + _verdict(misses)
+
+
+# --- bag cases ------------------------------------------------------------------------------
+
+
+def bag_runs(data: Path) -> list[Run]:
+    cases = OUT / "cases"
+    cases.mkdir(parents=True, exist_ok=True)
+    runs: list[Run] = []
+    for name in BAGS:
+        src = data / "slam2d" / f"{name}.sort.bag"
+        span = _span(src)
+        cuts = tuple((span * (k + 1) / 4, n) for k, n in enumerate(CUT_LENGTHS))
+        thin = cases / f"{name}-thin.mcap"
+        write_log_variant(src, thin, LogVariant(scan_rate_hz=THIN_HZ, cuts=cuts))
+        lever = cases / f"{name}-lever.mcap"
+        write_log_variant(src, lever, LogVariant(lever_arm=LEVER_ARM))
+        runs.append(Run(f"full/{name}", src, OUT / "full" / name))
+        runs.append(Run(f"thin/{name}", thin, OUT / "thin" / name))
+        runs.append(Run(f"lever/{name}", lever, OUT / "lever" / name))
+    return runs
+
+
+def _span(log: Path) -> float:
+    out, _ = run_surveyor("info", str(log), "--json")
+    topics = json.loads(out)["topics"]
+    return max(float(t.get("span_s") or 0.0) for t in topics)
+
+
+def relations_on(out: Path, rel_path: Path, kept: np.ndarray) -> float:
+    """Mean relation translation error at the scanner over the relations whose both scans
+    are among ``kept`` stamps."""
+    rel = read_relations(rel_path)
+
+    def have(t: np.ndarray) -> np.ndarray:
+        i = np.clip(np.searchsorted(kept, t), 1, len(kept) - 1)
+        return np.minimum(np.abs(kept[i] - t), np.abs(kept[i - 1] - t)) < 1e-3
+
+    ok = have(rel.t1) & have(rel.t2)
+    rel = type(rel)(rel.t1[ok], rel.t2[ok], rel.motion[ok])
+    err = relation_errors(read_tum(out / "scan_poses.tum"), rel)
+    return float(err.trans.mean())
+
+
+def bag_table(runs: dict[str, Run], data: Path) -> list[str]:
+    rows = [
+        "| log | variant | profile | scans | rel. error (m) | full rate, same relations (m) | ratio | must | walls p95 (m) | wall (s) |",
+        "|---|---|---|---:|---:|---:|---:|---|---:|---:|",
+    ]
+    misses: list[str] = []
+    for name in BAGS:
+        rel = data / "slam2d" / f"{name}.relations"
+        full = runs[f"full/{name}"]
+        for variant, must in (("thin", THIN_MUST), ("lever", LEVER_MUST)):
+            r = runs[f"{variant}/{name}"]
+            kept = np.sort(read_tum(r.out / "scan_poses.tum").stamps)
+            err = relations_on(r.out, rel, kept)
+            base = relations_on(full.out, rel, kept)
+            p95, _ = walls_p95(full.out, r.out)
+            ratio = err / base
+            if ratio > must:
+                misses.append(f"{variant}/{name} ratio {ratio:.2f} > {must}")
+            if p95 > WALLS_MUST:
+                misses.append(f"{variant}/{name} walls p95 {p95:.2f} m > {WALLS_MUST}")
+            what = (
+                f"{THIN_HZ} Hz, cuts {'/'.join(f'{c:g}' for c in CUT_LENGTHS)} s"
+                if variant == "thin"
+                else f"laser {LEVER_ARM} m ahead"
+            )
+            rows.append(
+                f"| {name} | {what} | {r.report.get('profile') or 'none'} | {r.report.get('scans_used')} | "
+                f"{err:.4f} | {base:.4f} | {ratio:.2f} | ≤ {must} | {p95:.3f} | {r.wall:.0f} |"
+            )
+    return rows + [""] + _verdict(misses)
+
+
+def _verdict(misses: list[str]) -> list[str]:
+    if not misses:
+        return ["Every case meets its target."]
+    return ["Missed: " + "; ".join(misses) + "."]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=Path("../shared/data"))
+    ap.add_argument("--only", choices=("carmen", "bags"), default=None)
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args()
+    if not (args.data / "carmen").is_dir():
+        sys.exit(f"no real data under {args.data}")
+    load0 = load_average()
+    body: list[str] = [
+        "Command: `make bench-robustness` (`.venv/bin/python benchmarks/bench_robustness.py --data ../shared/data`).  ",
+        f"Date: {dt.date.today()}; Python {sys.version.split()[0]}, 2 cores, {args.workers} runs at a time "
+        f"(1-min load average {load0} at the start, LOAD_END at the end). One default configuration; "
+        "the profile column is what `surveyor map` chose from the log.",
+        "",
+    ]
+    if args.only in (None, "carmen"):
+        runs, truths = carmen_runs(args.data)
+        run_all(runs, args.workers)
+        body += [
+            "**CARMEN corrected logs** (`../shared/data/carmen/*-corrected.log.gz`): ATE at the scanner "
+            "against the corrected poses, SE(2)-aligned, scans paired in file order; walls p95: 95th "
+            "percentile distance of the map's walls to the corrected poses' map (`surveyor map --method "
+            f"odometry` of the corrected log), must ≤ {WALLS_MUST} m (no doubled or rotated corridors).",
+            "",
+            *carmen_table({r.name: r for r in runs}, truths),
+            "",
+        ]
+    if args.only in (None, "bags"):
+        runs_b = bag_runs(args.data)
+        run_all(runs_b, args.workers)
+        body += [
+            "**Freiburg bags** (`../shared/data/slam2d/*.sort.bag`): mean relation translation error at "
+            "the scanner over the relations whose two scans the variant kept, against the full-rate run "
+            "on the same relations; walls p95 against the full-rate run's map.",
+            "",
+            *bag_table({r.name: r for r in runs_b}, args.data),
+            "",
+        ]
+    text = "\n".join(body).replace("LOAD_END", load_average())
+    write_section(SECTION, text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
