@@ -7,7 +7,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from surveyor.core import se2, se3
@@ -101,6 +101,95 @@ def test_imu_mounting_rotation_and_virtual_messages() -> None:
     est = GravityEstimator()
     est.add(_imu(0.0, accel=(1.0, 0.0, 9.0), virtual=True))  # says nothing of the tilt
     assert est.tilt_at(0.0) is None and est.messages == 0
+
+
+# ------------------------------------------------------------ the robot's own acceleration
+
+
+def _drive(
+    est: GravityEstimator,
+    seconds: float,
+    speed,
+    yaw_rate: float,
+    tilt: tuple[float, float] = (0.0, 0.0),
+    matches: bool = True,
+    match_noise: float = 0.0,
+) -> list[tuple[float, float, float]]:
+    """A robot with the body tilt ``tilt`` on flat ground, ``speed(t)`` forward (m/s) and a
+    constant ``yaw_rate``: 100 Hz IMU (exact), a scan at 10 Hz levelled (the tilt asked)
+    and then matched (its true pose, plus ``match_noise`` m of noise, given to the estimator).
+    Returns (t, roll, pitch) per scan."""
+    rng = np.random.default_rng(3)
+    dt = 0.001
+    t = np.arange(0.0, seconds + dt, dt)
+    v = speed(t)
+    a = np.gradient(v, dt)
+    heading = yaw_rate * t
+    step = 0.5 * (v[1:] + v[:-1]) * dt
+    mid = 0.5 * (heading[1:] + heading[:-1])
+    x = np.concatenate([[0.0], np.cumsum(step * np.cos(mid))])
+    y = np.concatenate([[0.0], np.cumsum(step * np.sin(mid))])
+    body = tilt_matrix(*tilt).T  # level frame → body frame
+    out = []
+    for k in range(0, len(t), 10):  # 100 Hz
+        force = body @ [a[k], v[k] * yaw_rate, G]  # specific force: motion + gravity
+        est.add(_imu(t[k], body @ [0.0, 0.0, yaw_rate], force))
+        if k % 100 == 0:  # a scan
+            out.append((t[k], *est.tilt_at(t[k])))
+            if matches:
+                noise = rng.normal(0.0, match_noise, 3) * [1.0, 1.0, 0.1]  # m, m, rad
+                est.add_matched_pose(t[k], np.array([x[k], y[k], heading[k]]) + noise)
+    return out
+
+
+def _worst(rows: list[tuple[float, float, float]], after: float, truth=(0.0, 0.0)) -> float:
+    return max(math.hypot(r - truth[0], p - truth[1]) for t, r, p in rows if t >= after)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.floats(0.2, 1.5), st.floats(-2.5, 2.5))
+def test_turning_at_constant_speed_on_flat_ground_reads_no_tilt(v: float, w: float) -> None:
+    rows = _drive(GravityEstimator(), 20.0, lambda t: np.full_like(t, v), w)
+    # (the first scans, before two velocities are matched, see the turn as tilt)
+    assert _worst(rows, 1.0) < math.radians(0.01), (_worst(rows, 1.0), v * w)
+
+
+def test_noisy_matches_tilt_it_little() -> None:
+    # 1 cm of noise per match: ~0.3 m/s² per acceleration; summed, the errors telescope
+    rows = _drive(GravityEstimator(), 30.0, lambda t: np.full_like(t, 1.0), 2.0, match_noise=0.01)
+    assert _worst(rows, 10.0) < math.radians(0.25), math.degrees(_worst(rows, 10.0))
+
+
+def test_speeding_up_and_braking_reads_no_tilt() -> None:
+    def speed(t):
+        return 0.8 + 0.6 * np.sin(0.7 * t)  # ±0.42 m/s²: 2.5° if read as tilt
+
+    rows = _drive(GravityEstimator(), 30.0, speed, 0.0)
+    assert _worst(rows, 1.0) < math.radians(0.05)
+    rows = _drive(GravityEstimator(compensate_motion=False), 30.0, speed, 0.0)
+    assert _worst(rows, 1.0) > math.radians(0.5)  # the time constant alone does not do it
+
+
+def test_without_the_motion_turns_are_not_taken_as_tilt() -> None:
+    def speed(t):
+        return np.full_like(t, 1.0)
+
+    # no matches: the samples wait, then level only while the yaw rate is small
+    rows = _drive(GravityEstimator(), 20.0, speed, 1.0, matches=False)
+    assert _worst(rows, 0.0) < 1e-6
+    old = GravityEstimator(compensate_motion=False, max_yaw_rate=math.inf, accel_tolerance=1.0)
+    assert _worst(_drive(old, 20.0, speed, 1.0), 1.0) > math.radians(4.0)  # atan(1 / g): 5.8°
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.floats(-0.2, 0.2), st.floats(-0.2, 0.2), st.floats(0.0, 1.2), st.floats(-2.0, 2.0))
+def test_a_tilted_robot_reads_its_tilt_standing_or_turning(
+    roll: float, pitch: float, v: float, w: float
+) -> None:
+    rows = _drive(GravityEstimator(), 20.0, lambda t: np.full_like(t, v), w, (roll, pitch))
+    assert _worst(rows, 1.0, (roll, pitch)) < math.radians(0.01), _worst(rows, 1.0, (roll, pitch))
+    standing = _drive(GravityEstimator(), 3.0, np.zeros_like, 0.0, (roll, pitch))
+    assert _worst(standing, 0.0, (roll, pitch)) < 1e-6
 
 
 # ----------------------------------------------------------------- a tilted scan in the room

@@ -220,6 +220,11 @@ local_slam:  # matching each scan against the active submap (Cartographer's loca
   num_accumulated_range_data: 1  # consecutive scans merged into one before matching (1: none)
   use_imu_gravity_alignment: true  # logs with an IMU: level each scan by the IMU's tilt before matching
   imu_gravity_time_constant: 10.0  # s, time constant of the tilt correction toward the accelerometer
+  imu_gravity_motion_compensation: true  # take the matched motion's acceleration (turns, speeding up, braking) out of the accelerometer first
+  imu_gravity_accel_tolerance: 0.2  # m/s², the accelerometer corrects the tilt only while ||a| - g| is below this
+  imu_gravity_max_yaw_rate: 0.2  # rad/s, IMU samples the matched motion does not cover correct the tilt only below this
+  imu_gravity_motion_wait: 1.0  # s an IMU sample waits for the matched motion before it is taken without it
+  imu_gravity_motion_window: 0.25  # s at least between the matched poses differenced for that motion (longer: less match noise)
 
 pose_graph:  # global SLAM: nodes and submaps in one pose graph, loop closure, sparse pose adjustment
   optimize_every_n_nodes: 90  # nodes between optimizations (0: only at the end)

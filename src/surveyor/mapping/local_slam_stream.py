@@ -60,7 +60,15 @@ class LocalSlamStream:
             self.odometry = OdometryInput(inputs.wheels, fusion)
         self.gravity: GravityEstimator | None = None
         if inputs.level_with_imu:
-            self.gravity = GravityEstimator(config.local_slam.imu_gravity_time_constant)
+            o = config.local_slam
+            self.gravity = GravityEstimator(
+                o.imu_gravity_time_constant,
+                compensate_motion=o.imu_gravity_motion_compensation,
+                accel_tolerance=o.imu_gravity_accel_tolerance,
+                max_yaw_rate=o.imu_gravity_max_yaw_rate,
+                motion_wait=o.imu_gravity_motion_wait,
+                motion_window=o.imu_gravity_motion_window,
+            )
         self.gyro: GyroYaw | None = None
         if inputs.rotate_with_imu:
             self.gyro = GyroYaw(gravity_samples=c.fusion.imu.gravity_samples)
@@ -108,11 +116,13 @@ class LocalSlamStream:
     def add_imu(self, msg: Imu) -> None:
         if not self._imu_mounted and (self.gravity is not None or self.gyro is not None):
             self._imu_mounted = True  # mounted sensor: its rotation is looked up once
-            mount = self.scans.rotation(msg.frame_id, msg.stamp)
+            mount = self.scans.transform(msg.frame_id, msg.stamp)
             if mount is not None:  # else the IMU's axes are taken as the tracking frame's
                 for user in (self.gravity, self.gyro):
                     if user is not None:
-                        user.mount = mount
+                        user.mount = mount[:3, :3]
+                if self.gravity is not None and self.gravity.motion is not None:
+                    self.gravity.motion.lever = mount[:2, 3]  # the IMU's position on the robot
         if self.gravity is not None:
             self.gravity.add(msg)
         if self.gyro is not None:

@@ -126,8 +126,20 @@ class LocalSlamOptions(BaseModel):
     # (mapping.gravity_alignment), as Cartographer does with use_imu_data.
     use_imu_gravity_alignment: bool = True
     # Seconds; the complementary filter's tilt correction toward the accelerometer (used when
-    # the IMU reports no orientation). Long, so accelerating and braking barely tip it.
+    # the IMU reports no orientation). Long, so that what is left of the motion barely tips it.
     imu_gravity_time_constant: float = Field(10.0, gt=0.0)
+    # Take the matched motion's own acceleration (turning, speeding up, braking) out of the
+    # accelerometer before it is read as gravity (mapping.matched_motion).
+    imu_gravity_motion_compensation: bool = True
+    # m/s²: the accelerometer corrects the tilt only while ||a| − g| is below this.
+    imu_gravity_accel_tolerance: float = Field(0.2, gt=0.0)
+    # rad/s: IMU samples the matched motion does not cover correct the tilt only below this.
+    imu_gravity_max_yaw_rate: float = Field(0.2, ge=0.0)
+    # Seconds an IMU sample waits for the matched motion before it is taken without it.
+    imu_gravity_motion_wait: float = Field(1.0, gt=0.0)
+    # Seconds at least between the matched poses differenced for that motion: longer smooths
+    # the matches' position noise (differenced twice), shorter follows quick changes of speed.
+    imu_gravity_motion_window: float = Field(0.25, gt=0.0)
 
 
 @dataclass
@@ -359,6 +371,8 @@ class LocalTrajectoryBuilder:
             self.extrapolator.add_late_pose(stamp, pose)
             return  # nor does it set the motion rate used to deskew accumulated parts
         self.extrapolator.add_pose(stamp, pose)
+        if self.gravity is not None:
+            self.gravity.add_matched_pose(stamp, pose)
         if self.imu_rotation is not None:
             self.imu_rotation.add_matched_heading(stamp, float(pose[2]))
         if self._last_match is not None:

@@ -77,11 +77,11 @@ class ScanInput:
         self._mounts[frame] = pose
         return pose
 
-    def rotation(self, frame: str, stamp: float) -> F64 | None:
-        """The 3×3 rotation of ``frame`` in the tracking frame, None (and a warning) when the
-        tree does not know it."""
+    def transform(self, frame: str, stamp: float) -> F64 | None:
+        """The 4×4 pose of ``frame`` (an IMU's) in the tracking frame, None (and a warning)
+        when the tree does not know it."""
         try:
-            return self.tree.lookup(self.tracking_frame, frame, stamp)[:3, :3]
+            return self.tree.lookup(self.tracking_frame, frame, stamp)
         except TransformError as e:
             self.warnings.append(
                 f"no transform {self.tracking_frame} → {frame!r} ({e}); the IMU's axes are "
