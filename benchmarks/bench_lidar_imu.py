@@ -8,7 +8,9 @@ three ways with ``surveyor map --no-odometry``:
 - LiDAR + IMU: the defaults (the gyro turns the prediction, the IMU levels the scans);
 - LiDAR + gyro: ``--set local_slam.use_imu_gravity_alignment=false`` (the gyro only).
 Scored by ``surveyor eval ate TRAJ ground_truth.tum --align se2 --json`` (rot_rmse_deg is the
-heading RMS). Target: heading RMS lower with the IMU than LiDAR only.
+heading RMS). Target: heading RMS lower with the IMU than LiDAR only. Also given: the heading RMS
+of local SLAM's own node poses (state.npz, before the pose graph; their mean offset removed),
+which is what the gyro and the leveling act on.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import os
 import platform
 from pathlib import Path
 
+import numpy as np
 from bench_cli import load_average as _load
 from bench_cli import run_surveyor as _run
 from results_file import write_section
@@ -52,21 +55,35 @@ def _scenario(out: Path, k: int, sim_args: list[str]) -> list[dict]:
         )  # fmt: skip
         a = json.loads(text)
         rep = json.loads((target / "report.json").read_text())
-        rows.append(dict(variant=name, wall=wall, source=rep["prediction"]["source"], **a))
+        local = _local_heading_rms(target / "state.npz", sim / "ground_truth.tum")
+        rows.append(
+            dict(variant=name, wall=wall, source=rep["prediction"]["source"], local=local, **a)
+        )
     return rows
+
+
+def _local_heading_rms(state: Path, truth: Path) -> float:
+    """Heading RMS (°) of local SLAM's node poses against the truth, their mean offset removed."""
+    with np.load(state) as z:
+        stamps, poses = z["node_stamp"], z["node_local_pose"]
+    gt = np.loadtxt(truth)
+    qx, qy, qz, qw = gt[:, 4:8].T
+    gt_yaw = np.unwrap(np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz)))
+    err = np.unwrap(poses[:, 2]) - np.interp(stamps, gt[:, 0], gt_yaw)
+    return float(np.degrees(np.sqrt(np.mean((err - err.mean()) ** 2))))
 
 
 def _table(rows: list[dict]) -> list[str]:
     lines = [
         "| mapping | prediction | heading RMS (°) | heading max (°) | ATE RMSE (m) | ATE max (m) "
-        "| wall (s) |",
-        "|---|---|---:|---:|---:|---:|---:|",
+        "| local SLAM heading RMS (°) | wall (s) |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         lines.append(
             f"| {r['variant']} | {r['source']} | {r['rot_rmse_deg']:.2f} | "
             f"{r['rot_max_deg']:.1f} | {r['ate_rmse_m']:.3f} | {r['ate_max_m']:.2f} | "
-            f"{r['wall']:.0f} |"
+            f"{r['local']:.2f} | {r['wall']:.0f} |"
         )
     return lines
 
@@ -85,7 +102,8 @@ def main() -> None:
         "Dataset: `surveyor sim office --seed 1` with the settings named per table, mapped "
         "with `surveyor map --no-odometry` (+ `--no-imu` for LiDAR only, + "
         "`--set local_slam.use_imu_gravity_alignment=false` for the gyro alone); scored by "
-        "`surveyor eval ate ... --align se2` against ground_truth.tum.",
+        "`surveyor eval ate ... --align se2` against ground_truth.tum; local SLAM heading RMS: "
+        "the node poses before the pose graph (state.npz), their mean offset removed.",
         "",
     ]
     verdicts = []

@@ -8,6 +8,7 @@ from surveyor.core.lazy_exports import attach as _attach
 
 _EXPORTS = {
     "GravityEstimator": "gravity_alignment",
+    "MatchedMotion": "matched_motion",
     "LocalSlamOptions": "local_trajectory_builder",
     "LocalTrajectoryBuilder": "local_trajectory_builder",
     "WithoutOdometryOptions": "local_trajectory_builder",
