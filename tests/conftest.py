@@ -112,3 +112,33 @@ class LogMapper:
 def mapped_log(tmp_path_factory: pytest.TempPathFactory) -> LogMapper:
     """Factory: ``mapped_log(need(data_dir / "slam2d" / "aces.sort.bag"), "--set", "k=v")``."""
     return LogMapper(tmp_path_factory.mktemp("mapped_logs"))
+
+
+# --- reading a job's run.mcap ------------------------------------------------------------------
+
+# The topics of a mapping run's run.mcap and their standard ROS 2 schemas
+# (surveyor.pipelines.map_mcap), whichever `surveyor map --method` wrote it.
+MAP_MCAP_SCHEMAS = {
+    "/map": "nav_msgs/msg/OccupancyGrid",
+    "/scan": "sensor_msgs/msg/LaserScan",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/trajectory": "nav_msgs/msg/Path",
+}
+
+
+def mcap_messages(path: Path) -> list[tuple[str, str, bytes, int]]:
+    """Every message of an MCAP file as (topic, schema, data, log time), in log-time order,
+    read with CRC checks on; the summary's message count must match what was read."""
+    from mcap.reader import make_reader
+
+    with path.open("rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        out = [
+            (ch.topic, sc.name, m.data, m.log_time)
+            for sc, ch, m in reader.iter_messages(log_time_order=True)
+        ]
+        assert summary.statistics.message_count == len(out)
+        return out

@@ -3,18 +3,22 @@
 from __future__ import annotations
 
 import json
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
+from rosbags.typesys import Stores, get_typestore
 from typer.testing import CliRunner
 
 from surveyor.cli.main import app
 from surveyor.io.map_files import read_map
 from surveyor.io.tum import read_tum
-from tests.conftest import LogMapper
+from tests.conftest import MAP_MCAP_SCHEMAS, LogMapper, mcap_messages
 
 runner = CliRunner()
+TYPES = get_typestore(Stores.ROS2_HUMBLE)
 # What every method writes; graph SLAM adds its saved state (state.npz, for localization) and
 # the pose graph's poses before the refinement (scan_poses_graph.tum).
 PRODUCTS = {
@@ -26,9 +30,8 @@ PRODUCTS = {
     "scan_poses.tum",
     "report.json",
 }
-# graph SLAM only: its saved state, its graph poses, and the MCAP of its run (the baselines
-# write no run.mcap yet)
-GRAPH_ONLY = {"state.npz", "scan_poses_graph.tum", "run.mcap"}
+# graph SLAM only: its saved state and its graph poses (every method writes run.mcap)
+GRAPH_ONLY = {"state.npz", "scan_poses_graph.tum"}
 
 
 @pytest.fixture(scope="module")
@@ -67,6 +70,30 @@ def test_baseline_writes_the_products_graph_does(
     assert np.isfinite(occ.grid).sum() > 1000
     assert 0 < report["scans_inserted"] < report["scans_used"]
     assert f"{method}:" in base.output
+
+
+@pytest.mark.parametrize("method", ["hector", "odometry"])
+def test_baseline_writes_the_viewing_products_graph_does(
+    sim: Path, mapped_log: LogMapper, method: str
+) -> None:
+    """run.mcap (valid, the standard schemas, /map, /scan, /tf, /trajectory of the baseline's
+    own poses) and map.png with overlays; --no-mcap and --plain-map are honoured alike."""
+    base = mapped_log(sim, "--method", method)
+    msgs = mcap_messages(base.out / "run.mcap")
+    assert {t: s for t, s, *_ in msgs} == MAP_MCAP_SCHEMAS
+    counts = Counter(t for t, *_ in msgs)
+    n = base.report["scans_used"]
+    assert counts["/tf"] == counts["/scan"] == n == len(base.trajectory())
+    assert counts["/map"] == counts["/tf_static"] == counts["/trajectory"] == 1
+    # /trajectory is this method's trajectory, not graph SLAM's
+    path = next(m for m in msgs if m[0] == "/trajectory")
+    poses = TYPES.deserialize_cdr(path[2], path[1]).poses
+    xy = np.array([[p.pose.position.x, p.pose.position.y] for p in poses])
+    np.testing.assert_allclose(xy, base.trajectory().se2()[:, :2], atol=1e-4)
+    plain = mapped_log(sim, "--method", method, "--no-mcap", "--plain-map").out
+    assert not (plain / "run.mcap").exists()
+    overlay, bare = Image.open(base.out / "map.png"), Image.open(plain / "map.png")
+    assert overlay.size != bare.size  # the figure (axes, margins) vs one pixel per cell
 
 
 def test_hector_follows_the_simulated_drive(sim: Path, mapped_log: LogMapper) -> None:

@@ -8,23 +8,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
 from rosbags.typesys import Stores, get_typestore
 from typer.testing import CliRunner
 
 from surveyor.cli.main import app
 from surveyor.core.messages import LaserScan
 from surveyor.pipelines.map_mcap import matched_scans
-from tests.conftest import LogMapper, MapRun
+from tests.conftest import MAP_MCAP_SCHEMAS, LogMapper, MapRun, mcap_messages
 
 TYPES = get_typestore(Stores.ROS2_HUMBLE)
-SCHEMAS = {
-    "/map": "nav_msgs/msg/OccupancyGrid",
-    "/scan": "sensor_msgs/msg/LaserScan",
-    "/tf": "tf2_msgs/msg/TFMessage",
-    "/tf_static": "tf2_msgs/msg/TFMessage",
-    "/trajectory": "nav_msgs/msg/Path",
-}
 
 
 @pytest.fixture(scope="module")
@@ -47,24 +39,10 @@ def plain(sim_log: Path, mapped_log: LogMapper) -> MapRun:
     return mapped_log(sim_log, "--plain-map", "--no-mcap")
 
 
-def _messages(path: Path) -> list[tuple[str, str, bytes, int]]:
-    """Every message as (topic, schema, data, log time), read with CRC checks on."""
-    with path.open("rb") as f:
-        reader = make_reader(f, validate_crcs=True)
-        summary = reader.get_summary()
-        assert summary is not None and summary.statistics is not None
-        out = [
-            (ch.topic, sc.name, m.data, m.log_time)
-            for sc, ch, m in reader.iter_messages(log_time_order=True)
-        ]
-        assert summary.statistics.message_count == len(out)
-        return out
-
-
 def test_run_mcap_is_valid_with_the_standard_schemas(run: MapRun) -> None:
-    msgs = _messages(run.out / "run.mcap")
+    msgs = mcap_messages(run.out / "run.mcap")
     topics = {t: s for t, s, _, _ in msgs}
-    assert topics == SCHEMAS
+    assert topics == MAP_MCAP_SCHEMAS
     counts = Counter(t for t, *_ in msgs)
     n = len(run.trajectory())
     assert counts["/tf"] == n and counts["/scan"] == n == run.report["scans_used"]
@@ -74,7 +52,7 @@ def test_run_mcap_is_valid_with_the_standard_schemas(run: MapRun) -> None:
 
 
 def _first(run: MapRun, topic: str) -> object:
-    for t, schema, data, _ in _messages(run.out / "run.mcap"):
+    for t, schema, data, _ in mcap_messages(run.out / "run.mcap"):
         if t == topic:
             return TYPES.deserialize_cdr(data, schema)
     raise AssertionError(f"no {topic}")

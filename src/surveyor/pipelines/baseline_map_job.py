@@ -4,8 +4,10 @@ They read the log exactly as graph SLAM does (:mod:`surveyor.pipelines.map_job`:
 profile, the sensors layer, the scan filters, scans waiting for odometry that covers their
 stamp, the scanner's mount from the transform tree) and write the same products:
 ``config.yaml``, ``trajectory.tum`` (base_link), ``scan_poses.tum`` (the scanner),
-``map.yaml`` + ``map.pgm`` + ``map.png`` and ``report.json`` (with ``method``). Not written:
-``state.npz`` (a frozen map for ``surveyor localize`` is graph SLAM's submaps).
+``map.yaml`` + ``map.pgm`` + ``map.png`` (with the trajectory overlaid, ``output.map_overlays``),
+``run.mcap`` (``output.write_mcap``; both by graph SLAM's own
+:func:`~surveyor.pipelines.map_mcap.write_map_views`) and ``report.json`` (with ``method``).
+Not written: ``state.npz`` (a frozen map for ``surveyor localize`` is graph SLAM's submaps).
 
 - ``hector``: :class:`~surveyor.mapping.hector_slam.HectorSlam`, scan-to-map matching on a
   multi-resolution grid, no loop closure; the map is its finest level.
@@ -47,6 +49,7 @@ from surveyor.pipelines.map_job import (
     map_inputs,
     repair_summary,
 )
+from surveyor.pipelines.map_mcap import ScanKeeper, write_map_views
 from surveyor.pipelines.products import Products
 from surveyor.pipelines.profiles import (
     AUTO,
@@ -215,7 +218,8 @@ def baseline_map_log(
         window = time_window(
             src.stream(cfg.sensors, topics.streamed()), cfg.input.start, cfg.input.end
         )
-        scans_read = _feed(run, window)
+        kept = ScanKeeper(scan, cfg.output.write_mcap)  # the scans, for run.mcap's /scan
+        scans_read = _feed(run, kept.wrap(window))
         run.drain()
         read_report, sensor_report = src.read_report, src.sensor_report
         loss = read_loss(read_report, scan, scan_stamps, src.count(scan))
@@ -224,9 +228,12 @@ def baseline_map_log(
     poses = np.array(run.poses).reshape(-1, 3)
     traj = Trajectory.from_se2(run.stamps, poses)
     products.trajectory(traj, "trajectory.tum")
-    scanner = se2.compose(poses, np.array(run.mounts).reshape(-1, 3))
-    products.trajectory(Trajectory.from_se2(run.stamps, scanner), "scan_poses.tum")
-    products.occupancy(mapper.grid(), png=cfg.output.write_png)
+    mounts = np.array(run.mounts).reshape(-1, 3)
+    scanner = Trajectory.from_se2(run.stamps, se2.compose(poses, mounts))
+    products.trajectory(scanner, "scan_poses.tum")
+    grid = mapper.grid()
+    products.occupancy(grid, png=cfg.output.write_png)
+    write_map_views(products, cfg, traj, scanner, grid, kept.scans)  # map.png overlays, run.mcap
     wall = time.perf_counter() - wall0
     report = _report(method, path, choice, topics.odometry, run, mapper, scans_read, wall)
     report.update(_read_problems(path, run, read_report, sensor_report, loss))

@@ -200,7 +200,8 @@ def _map_graph(
     if result.graph_scan_poses is not None:  # what the refinement started from, to compare
         products.trajectory(result.graph_scan_poses, "scan_poses_graph.tum")
     products.occupancy(result.grid, png=cfg.output.write_png)
-    write_map_views(products, cfg, result, kept.scans)  # map.png overlays, run.mcap
+    # map.png overlays, run.mcap
+    write_map_views(products, cfg, result.trajectory, result.scan_poses, result.grid, kept.scans)
     products.arrays(builder.state().to_arrays(), "state.npz")
     warnings = [f"{path}: {w}" for w in result.warnings]
     if loss:

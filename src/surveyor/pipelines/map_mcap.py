@@ -1,5 +1,7 @@
 """The viewing products of a mapping run: ``map.png`` with the trajectory, axes and a scale bar,
-and ``run.mcap`` for Foxglove / ``ros2 bag``.
+and ``run.mcap`` for Foxglove / ``ros2 bag``. Shared by graph SLAM
+(:mod:`~surveyor.pipelines.map_job`) and the comparison baselines
+(:mod:`~surveyor.pipelines.baseline_map_job`), so every ``surveyor map`` method writes them alike.
 
 ``run.mcap`` (ROS 2 CDR, standard schemas, by :class:`~surveyor.io.ros2_mcap_writer.
 Ros2McapWriter`):
@@ -27,10 +29,11 @@ import numpy as np
 from surveyor.core import se2, se3
 from surveyor.core.arrays import F64
 from surveyor.core.messages import LaserScan, Message, PosePath, TransformStamped
+from surveyor.core.trajectory import Trajectory
 from surveyor.io.map_files import OccupancyMap
 from surveyor.io.ros2_mcap_writer import Ros2McapWriter, occupancy_grid_message
-from surveyor.mapping.map_builder import MapResult
 from surveyor.mapping.map_config import MapConfig
+from surveyor.mapping.probability_grid import ProbabilityGrid
 from surveyor.pipelines.products import Products
 
 
@@ -50,28 +53,35 @@ class ScanKeeper:
 
 
 def write_map_views(
-    products: Products, cfg: MapConfig, result: MapResult, scans: list[LaserScan]
+    products: Products,
+    cfg: MapConfig,
+    trajectory: Trajectory,
+    scan_poses: Trajectory,
+    grid: ProbabilityGrid,
+    scans: list[LaserScan],
 ) -> None:
     """``map.png`` with overlays (``output.map_overlays``, when a PNG is written) and
-    ``run.mcap`` (``output.write_mcap``)."""
-    if len(result.trajectory) == 0:
+    ``run.mcap`` (``output.write_mcap``) of any mapping method: ``trajectory`` (the tracking
+    frame) and ``scan_poses`` (the scanner) per scan, ``grid`` the map as written to
+    ``map.pgm``, ``scans`` what a :class:`ScanKeeper` kept."""
+    if len(trajectory) == 0:
         return
-    occ = occupancy_of(result)
+    occ = occupancy_of(grid)
     if cfg.output.write_png and cfg.output.map_overlays:
         from surveyor.viz.map_overlay import OverlayPath, plot_map_overlay
 
-        xy = result.trajectory.se2()[:, :2]
+        xy = trajectory.se2()[:, :2]
         plot_map_overlay(products.path("map.png"), occ, [OverlayPath("trajectory", xy)])
     if cfg.output.write_mcap:
-        write_map_mcap(products.path("run.mcap"), occ, result, scans, cfg.input.tracking_frame)
+        frame = cfg.input.tracking_frame
+        write_map_mcap(products.path("run.mcap"), occ, trajectory, scan_poses, scans, frame)
         products.record("run.mcap")
 
 
-def occupancy_of(result: MapResult) -> OccupancyMap:
-    """The run's map as written to ``map.pgm`` (unknown cells NaN)."""
-    g = result.grid
-    origin = (float(g.origin[0]), float(g.origin[1]), 0.0)
-    return OccupancyMap(g.probabilities(unknown=float("nan")), g.resolution, origin)
+def occupancy_of(grid: ProbabilityGrid) -> OccupancyMap:
+    """The map as written to ``map.pgm`` (unknown cells NaN)."""
+    origin = (float(grid.origin[0]), float(grid.origin[1]), 0.0)
+    return OccupancyMap(grid.probabilities(unknown=float("nan")), grid.resolution, origin)
 
 
 def matched_scans(stamps: F64, scans: list[LaserScan]) -> list[LaserScan | None]:
@@ -92,14 +102,14 @@ def matched_scans(stamps: F64, scans: list[LaserScan]) -> list[LaserScan | None]
 def write_map_mcap(
     path: Path,
     occ: OccupancyMap,
-    result: MapResult,
+    trajectory: Trajectory,
+    scan_poses: Trajectory,
     scans: list[LaserScan],
     tracking_frame: str = "base_link",
 ) -> None:
     """``run.mcap`` of a mapping run (the table in the module's doc)."""
-    traj = result.trajectory
-    stamps, poses = traj.stamps, traj.se2()
-    mounts = se2.compose(se2.inverse(poses), result.scan_poses.se2())
+    stamps, poses = trajectory.stamps, trajectory.se2()
+    mounts = se2.compose(se2.inverse(poses), scan_poses.se2())  # the scanner in tracking frame
     per_scan = matched_scans(stamps, scans)
     laser = next((s.frame_id for s in per_scan if s is not None), "laser")
     t0 = float(stamps[0])
