@@ -9,5 +9,9 @@ local_slam:
       hit_probability: 0.75  # a wall cell is seen by a few scans, not tens: each hit must count for more
       miss_probability: 0.45  # the same for the free cells the rays cross
 pose_graph:
+  local_slam_pose_translation_weight: 10000.0  # an edge between nodes spans ten times the motion of a dense log's: a tenth of the weight
+  local_slam_pose_rotation_weight: 10000.0  # the same for the turn between nodes
+  odometry_translation_weight: 10000.0  # odometry over a metre or more drifts as much more
+  odometry_rotation_weight: 100.0  # the same for the odometry turn
   constraint_builder:
     sampling_ratio: 1.0  # few nodes per metre: search every node against the submaps near it
