@@ -37,3 +37,14 @@ def test_small_odometry_drift_is_kept() -> None:
     g = _graph([0.105, 0.095, 0.11, 0.1])
     g.problem()
     assert g.odometry_constraints_gated == 0
+
+
+def test_the_edge_across_a_gap_is_weak_and_carries_no_odometry_twin() -> None:
+    g = _graph([0.1] * 4)
+    g.nodes[3].after_gap = True
+    problem, _ = g.problem()
+    # local edges: 4; odometry edges: 4 without a gap, 3 with the one across it left out
+    assert len(problem.i) == 4 + 3
+    local = problem.sqrt_info[:4]
+    assert local[2, 0, 0] < 1e-3 * local[0, 0, 0]  # 1σ of 0.1 m against 1e-5 m
+    assert local[2, 2, 2] < 1e-3 * local[0, 2, 2]

@@ -248,3 +248,16 @@ def test_finished_submap_is_cropped_and_frozen():
     assert (first.grid.values[-1] != 0).any() and (first.grid.values[:, -1] != 0).any()
     with pytest.raises(RuntimeError):
         first.insert(active.inserter, np.zeros((1, 2)), np.zeros(2))
+
+
+def test_restart_finishes_the_active_submaps_and_starts_afresh():
+    segs = room_segments()
+    active = ActiveSubmaps(SubmapsOptions(num_range_data=3))
+    poses = survey_poses(6, seed=4)
+    for p in poses[:4]:
+        old = active.insert(se2.transform_points(p, scan_points(p, segs, n=90)), p[:2])
+    active.restart()
+    assert all(s.finished for s in old) and active.matching_submap is None
+    p = poses[4]
+    new = active.insert(se2.transform_points(p, scan_points(p, segs, n=90)), p[:2])
+    assert [(s.index, s.num_range_data) for s in new] == [(2, 1)]

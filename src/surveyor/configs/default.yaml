@@ -200,12 +200,23 @@ local_slam:  # matching each scan against the active submap (Cartographer's loca
       miss_probability: 0.49  # probability a miss (free cell on a ray) stands for (< 0.5)
       insert_free_space: true  # clear the cells along the rays (false: hits only)
       missing_data_ray_length: 5.0  # m; unused by mapping (range.missing_data_ray_length sets the rays)
+  odometry_calibration:  # odometry's scale and heading drift learnt from the matched motion, taken out of the prediction and the graph's odometry edges
+    enabled: false  # correct the odometry by the estimate (the sparse_scans profile turns it on)
+    memory_m: 50.0  # m of travel over which older motion fades out of the estimate (1/e)
+    min_distance_m: 10.0  # m of odometry compared with matching before the estimate is applied
+    prior_m: 5.0  # strength of the pull toward no error, as metres of travel that showed none
+    max_scale_error: 0.1  # largest |scale - 1| of distances and turns the estimate may reach
+    max_drift_per_m: 0.05235987755982989  # rad (3°) per metre, largest heading drift the estimate may reach
+    outlier_fraction: 0.3  # an increment is left out when matching and odometry differ by more than this fraction of it (+ 0.05 m / 2°)
   odometry_doubt_distance: 0.05  # m apart odometry and pose-only predictions must be to search around both
   odometry_doubt_score_margin: 0.05  # score (probability) by which the pose-only match must beat the odometry one
   rotation_doubt_angle: 0.08726646259971647  # rad (5°) off the odometry heading beyond which a match is checked by a narrow search
   rotation_doubt_score_margin: 0.05  # score (probability) by which the wide match must beat the narrow one
   prior_check_weights: [1.0, 1.0]  # [translation, rotation] weights of a second, weak-prior match; null: none
   prior_check_margin: 0.5  # fraction: the weak-prior match is taken when its misfit is lower by this much
+  gap_seconds: 10.0  # s after the last scan from which a scan comes after a gap in the log (when the robot moved meanwhile)
+  gap_distance: 0.5  # m the prediction must have moved over that time to count as a gap (or no odometry to tell)
+  gap_angle: 0.5235987755982988  # rad (30°) the prediction must have turned, the alternative to gap_distance
   without_odometry:  # matching of scans that no odometry covers (laser-only logs, odometry gaps)
     enabled: true  # use these settings for such scans (false: they are matched like the others)
     prediction_damping: 0.5  # fraction (0-1) of the last matched motion repeated as the prediction
@@ -273,6 +284,8 @@ pose_graph:  # global SLAM: nodes and submaps in one pose graph, loop closure, s
   odometry_rotation_weight: 1000.0  # √information (1/rad) of the odometry turn between nodes
   odometry_gate_translation: 0.1  # m: odometry motion off local SLAM's by more is left out
   odometry_gate_rotation: 0.08726646259971647  # rad (5°): odometry turn off local SLAM's by more is left out
+  gap_translation_noise: 0.1  # m per metre predicted: 1σ of the edge across a gap in the log (nodes on its two sides)
+  gap_rotation_noise: 0.02  # rad per metre predicted: the same for the turn across a gap
   huber_scale: 10.0  # Huber loss scale of loop-closure constraints (in √information-weighted residual units)
   loop_closure_filter:  # adaptive voxel filter thinning each node's points for loop closure
     max_length: 0.9  # m, largest voxel edge tried

@@ -29,6 +29,7 @@ from surveyor.mapping.odometry_input import OdometryInput
 from surveyor.mapping.odometry_lag import OdometryLagTracker
 from surveyor.mapping.scan_input import ScanFilter, ScanInput
 from surveyor.mapping.scan_queue import NONFINITE_SCAN_STAMP, ScanQueue
+from surveyor.odometry.odometry_calibration import OdometryCalibration
 from surveyor.odometry.pose_extrapolator import PoseExtrapolator
 from surveyor.odometry.wheel_params import WheelParams
 
@@ -84,7 +85,7 @@ class LocalSlamStream:
         buffer = self.odometry.buffer if self.odometry is not None else None
         self.local = LocalTrajectoryBuilder(
             config.local_slam,
-            PoseExtrapolator(buffer),
+            PoseExtrapolator(buffer, calibration=_calibration(config)),
             gravity=self.gravity,
             imu_rotation=self.gyro,
         )
@@ -234,6 +235,10 @@ class LocalSlamStream:
             "scans_without_odometry": local.scans_without_odometry,
             "prediction": self.prediction_source(),
             "late_scans": local.late_scans,
+            "gaps": local.gaps,
+            "odometry_calibration": (
+                None if (cal := local.extrapolator.calibration) is None else cal.summary()
+            ),
             "gravity_alignment": (
                 {
                     "imu_messages": self.gravity.messages,
@@ -261,3 +266,8 @@ class LocalSlamStream:
 
     def scan_mount_poses(self) -> F64:
         return np.array(self.scan_mounts).reshape(-1, 3)
+
+
+def _calibration(config: MapConfig) -> OdometryCalibration | None:
+    o = config.local_slam.odometry_calibration
+    return OdometryCalibration(o) if o.enabled else None

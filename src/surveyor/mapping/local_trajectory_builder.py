@@ -51,6 +51,7 @@ from surveyor.mapping.scan_matching.real_time_correlative import (
     RealTimeCorrelativeOptions,
 )
 from surveyor.mapping.submaps import ActiveSubmaps, Submap, SubmapsOptions
+from surveyor.odometry.odometry_calibration import OdometryCalibrationOptions
 from surveyor.odometry.pose_extrapolator import PoseExtrapolator
 from surveyor.sensors.point_filters import (
     AdaptiveVoxelFilterOptions,
@@ -101,6 +102,11 @@ class LocalSlamOptions(BaseModel):
     least_squares: LeastSquaresOptions = Field(default_factory=LeastSquaresOptions)
     motion_filter: MotionFilterOptions = Field(default_factory=MotionFilterOptions)
     submaps: SubmapsOptions = Field(default_factory=SubmapsOptions)
+    # Odometry's scale and heading drift learnt from the matched motion, taken out of the
+    # prediction and the graph's odometry edges (odometry.odometry_calibration).
+    odometry_calibration: OdometryCalibrationOptions = Field(
+        default_factory=OdometryCalibrationOptions
+    )
     # The pose_only hypothesis: odometry can be wrong outright, so when the odometry prediction
     # and the one from past matched poses differ by more than this (m), both are searched and
     # the pose-only one is taken if its score is higher by the margin.
@@ -116,6 +122,13 @@ class LocalSlamOptions(BaseModel):
     # not the scan, was holding the pose (None: no second match).
     prior_check_weights: tuple[float, float] | None = (1.0, 1.0)
     prior_check_margin: float = 0.5
+    # A scan this many seconds after the last one, with the prediction moved by more than
+    # gap_distance m or gap_angle rad (or no odometry to tell), comes after a gap in the log:
+    # the active submaps are finished and the pose graph ties it to the scans before by its
+    # prediction only, weakly (pose_graph.gap_*), so loop closure can place it.
+    gap_seconds: float = Field(10.0, gt=0.0)
+    gap_distance: float = Field(0.5, ge=0.0)
+    gap_angle: float = Field(math.radians(30.0), ge=0.0)
     without_odometry: WithoutOdometryOptions = Field(
         default_factory=lambda: WithoutOdometryOptions()
     )
@@ -190,6 +203,7 @@ class LocalResult:
     range_data: RangeData  # the full scan (tracking frame)
     inserted_into: list[Submap]  # empty when the motion filter dropped the scan
     score: float  # correlative score (mean probability), NaN when not run
+    after_gap: bool = False  # the first scan after a gap in the log (see gap_seconds)
 
 
 class LocalTrajectoryBuilder:
@@ -218,6 +232,7 @@ class LocalTrajectoryBuilder:
         self.hypotheses_chosen: Counter[str] = Counter({name: 0 for name in RIVALS})
         self.prior_overruled = 0  # scans whose weak-prior match replaced the first
         self.late_scans = 0  # blind scans taken as delivered out of capture order
+        self.gaps = 0  # gaps in the log met (see LocalSlamOptions.gap_seconds)
 
     # --- the stream -------------------------------------------------------------------------
 
@@ -251,13 +266,28 @@ class LocalTrajectoryBuilder:
             self._record_pose(data.stamp, predicted)
             return LocalResult(data.stamp, predicted, points, data, [], math.nan)
         pose, score = predicted, math.nan
+        gap = self._after_gap(data.stamp, predicted, blind)
+        if gap:
+            self.gaps += 1
+            self.submaps.restart()
         submap = self.submaps.matching_submap
         if submap is not None and submap.num_range_data > 0:
             pose, score = self._match(data.stamp, submap.grid, points, predicted, blind)
         self._record_pose(data.stamp, pose, blind)
         self.num_scans += 1
         inserted = self._insert(data, pose, parts)
-        return LocalResult(data.stamp, pose, points, data, inserted, score)
+        return LocalResult(data.stamp, pose, points, data, inserted, score, gap)
+
+    def _after_gap(self, stamp: float, predicted: F64, blind: bool) -> bool:
+        """Whether the scan at ``stamp`` comes after a gap: long after the last matched scan,
+        with the robot moved meanwhile (or no odometry to say it did not)."""
+        o = self.options
+        if self._last_match is None or stamp - self._last_match[0] < o.gap_seconds:
+            return False
+        if blind:
+            return True
+        step = se2.between(self._last_match[1], predicted)
+        return bool(np.hypot(step[0], step[1]) > o.gap_distance or abs(step[2]) > o.gap_angle)
 
     def _filter(self, hits: F64) -> F64:
         """The returns matching uses: voxel filter, then the adaptive voxel filter."""

@@ -81,9 +81,14 @@ class MapBuilder(LocalSlamStream):
         if res.inserted_into:
             odom = None
             if self.config.input.odometry_constraints:
-                odom = self.local.extrapolator.odometry_at(res.stamp)
+                odom = self.local.extrapolator.graph_odometry(res.stamp)
             self.graph.add_node(
-                res.stamp, res.local_pose, res.matched_points, res.inserted_into, odom
+                res.stamp,
+                res.local_pose,
+                res.matched_points,
+                res.inserted_into,
+                odom,
+                res.after_gap,
             )
             self.node_scans.append(res.range_data)
         self.scan_last_node.append(len(self.graph.nodes) - 1)

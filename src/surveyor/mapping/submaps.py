@@ -102,6 +102,14 @@ class ActiveSubmaps:
             self.submaps[0].finish()
         return inserted
 
+    def restart(self) -> None:
+        """Finish the active submaps and start afresh with the next scan: after a gap in the
+        log the pose is too uncertain to add to what was built before it."""
+        for submap in self.submaps:
+            if submap.num_range_data > 0:
+                submap.finish()
+        self.submaps = []
+
     def _add_submap(self, origin: F64) -> None:
         if len(self.submaps) >= 2:
             # The older one is finished by now (it received 2 * num_range_data); drop it.

@@ -13,11 +13,20 @@ import numpy as np
 from surveyor.core import se2
 from surveyor.core.arrays import F64
 from surveyor.odometry.odometry_buffer import OdometryBuffer
+from surveyor.odometry.odometry_calibration import OdometryCalibration
 
 
 class PoseExtrapolator:
-    def __init__(self, odometry: OdometryBuffer | None = None, damping: float = 1.0) -> None:
+    def __init__(
+        self,
+        odometry: OdometryBuffer | None = None,
+        damping: float = 1.0,
+        calibration: OdometryCalibration | None = None,
+    ) -> None:
         self.odometry = odometry
+        # Learns odometry's scale and drift from the matched poses and corrects the prediction.
+        self.calibration = calibration
+        self._calibrated_odom: F64 | None = None  # corrected odometry at the last pose
         self.damping = damping  # fraction of the last motion assumed to continue without odom
         self._last_pose: F64 | None = None
         self._last_delta = np.zeros(3)
@@ -43,8 +52,19 @@ class PoseExtrapolator:
             return np.zeros(3)
         now = self.odometry_at(t)
         if self._last_odom is not None and now is not None:
-            return se2.compose(self._last_pose, se2.between(self._last_odom, now))
+            return se2.compose(self._last_pose, self._odometry_step(self._last_odom, now))
         return self.predict_from_poses()
+
+    def _odometry_step(self, start: F64, end: F64) -> F64:
+        step = se2.between(start, end)
+        return step if self.calibration is None else self.calibration.correct(step)
+
+    def graph_odometry(self, t: float) -> F64 | None:
+        """The odometry pose for a graph node at ``t``: corrected by the calibration when that
+        is on and ``t`` is the last pose's stamp, else as odometry reports it."""
+        if self._calibrated_odom is not None and t == self._last_t:
+            return self._calibrated_odom.copy()
+        return self.odometry_at(t)
 
     def predict_from_poses(self, damping: float | None = None) -> F64:
         """The prediction without odometry: the last per-scan motion repeated, scaled by
@@ -106,12 +126,29 @@ class PoseExtrapolator:
 
     def add_pose(self, t: float, pose: F64) -> None:
         self._late_pose = None
+        odom = self.odometry_at(t)
         if self._last_pose is not None:
             self._prev_pose, self._prev_delta = self._last_pose, self._last_delta
             self._last_delta = se2.between(self._last_pose, pose)
+            if self.calibration is not None:
+                self._calibrate(odom)
         self._last_pose = np.asarray(pose, dtype=np.float64).copy()
         self._last_t = t
-        self._last_odom = self.odometry_at(t)
+        self._last_odom = odom
+
+    def _calibrate(self, odom: F64 | None) -> None:
+        """Compare the odometry step into the new pose with the matched one, and carry the
+        corrected odometry chain on."""
+        assert self.calibration is not None
+        if odom is None or self._last_odom is None:
+            self._calibrated_odom = None
+            return
+        if self._calibrated_odom is None:
+            self._calibrated_odom = self._last_odom.copy()
+        self._calibrated_odom = se2.compose(
+            self._calibrated_odom, self._odometry_step(self._last_odom, odom)
+        )
+        self.calibration.add(se2.between(self._last_odom, odom), self._last_delta)
 
     def odometry_changed(self) -> None:
         """Re-read the odometry at the last pose after the buffer's time offset changed."""

@@ -3,6 +3,8 @@
 # moving scans exceeds input.sparse_step_threshold or input.sparse_turn_threshold; `--profile none`
 # maps without it, `--set` overrides any key here.
 local_slam:
+  odometry_calibration:
+    enabled: true  # a metre of wheel travel per scan: odometry's scale and drift matter as much as its noise
   submaps:
     num_range_data: 20  # each scan stands for a metre or more of travel: 20 of them span what 90 dense ones do
     range_data_inserter:

@@ -20,6 +20,7 @@ class Node:
     global_pose: F64
     loop_points: F64  # returns thinned for loop-closure search (tracking frame)
     odometry: F64 | None  # odometry pose at the node's time, if any
+    after_gap: bool = False  # first node after a gap in the log: weakly tied to the one before
 
 
 @dataclass(slots=True)

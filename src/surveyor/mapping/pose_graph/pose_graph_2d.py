@@ -82,6 +82,10 @@ class PoseGraphOptions(BaseModel):
     # whole map, while small consistent drift still passes and is what odometry is good for.
     odometry_gate_translation: float = 0.1
     odometry_gate_rotation: float = float(np.radians(5.0))
+    # Across a gap in the log (local_slam.gap_seconds) the edge between the nodes on its two
+    # sides is the prediction alone: 1σ of this many m and rad per metre predicted.
+    gap_translation_noise: float = Field(0.1, gt=0.0)
+    gap_rotation_noise: float = Field(0.02, gt=0.0)
     huber_scale: float = 1e1
     loop_closure_filter: AdaptiveVoxelFilterOptions = Field(
         default_factory=lambda: AdaptiveVoxelFilterOptions(
@@ -179,6 +183,7 @@ class PoseGraph:
         points: F64,
         inserted_into: list[Submap],
         odom: F64 | None,
+        after_gap: bool = False,
     ) -> int:
         o = self.options
         glob = se2.compose(self.local_to_global(), local_pose)
@@ -193,6 +198,7 @@ class PoseGraph:
                 glob,
                 adaptive_voxel_filter(points, o.loop_closure_filter),
                 odom,
+                after_gap,
             )
         )
         for sid in submap_ids:

@@ -29,6 +29,8 @@ class ProblemWeights(Protocol):
     odometry_rotation_weight: float
     odometry_gate_translation: float
     odometry_gate_rotation: float
+    gap_translation_noise: float
+    gap_rotation_noise: float
 
 
 def build_problem(
@@ -65,11 +67,14 @@ def build_problem(
         parts_i.append(seq)
         parts_j.append(seq + 1)
         parts_z.append(se2.between(local[:-1], local[1:]))
-        parts_tw.append(np.full(m, o.local_slam_pose_translation_weight))
-        parts_rw.append(np.full(m, o.local_slam_pose_rotation_weight))
+        tw_local, rw_local = _local_weights(nodes, parts_z[1], o)
+        parts_tw.append(tw_local)
+        parts_rw.append(rw_local)
         parts_h.append(np.zeros(m))
         has = np.array([n.odometry is not None for n in nodes])
-        both = np.flatnonzero(has[:-1] & has[1:])
+        # Across a gap the local edge already carries the odometry's motion, weakly.
+        gap = np.array([n.after_gap for n in nodes])
+        both = np.flatnonzero(has[:-1] & has[1:] & ~gap[1:])
         use_odometry = o.odometry_translation_weight > 0 or o.odometry_rotation_weight > 0
         if len(both) and use_odometry:
             odo = np.array([n.odometry if n.odometry is not None else np.zeros(3) for n in nodes])
@@ -99,3 +104,20 @@ def build_problem(
         fixed,
     )
     return g, gated
+
+
+def _local_weights(
+    nodes: Sequence[Node], motion: np.ndarray, o: ProblemWeights
+) -> tuple[np.ndarray, np.ndarray]:
+    """√information of the local-SLAM edges between consecutive nodes: the configured weights,
+    except into a node after a gap, whose edge is only the prediction across the gap: its
+    1σ grows with the distance predicted (gap_*_noise per metre, at least one metre's)."""
+    m = len(nodes) - 1
+    tw = np.full(m, o.local_slam_pose_translation_weight)
+    rw = np.full(m, o.local_slam_pose_rotation_weight)
+    gap = np.flatnonzero([n.after_gap for n in nodes[1:]])
+    if len(gap):
+        dist = np.maximum(np.hypot(motion[gap, 0], motion[gap, 1]), 1.0)
+        tw[gap] = 1.0 / (o.gap_translation_noise * dist)
+        rw[gap] = 1.0 / (o.gap_rotation_noise * dist)
+    return tw, rw
