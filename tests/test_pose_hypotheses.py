@@ -17,6 +17,7 @@ from surveyor.mapping.pose_hypotheses import (
     PREDICTION,
     RIVALS,
     SKIP_LAST,
+    WIDE,
     Hypothesis,
     prefer,
 )
@@ -39,7 +40,7 @@ def test_hypotheses_are_immutable() -> None:
 
 
 def test_rival_names_are_the_doubts() -> None:
-    assert set(RIVALS) == {POSE_ONLY, ODOMETRY_HEADING, SKIP_LAST}
+    assert set(RIVALS) == {POSE_ONLY, ODOMETRY_HEADING, SKIP_LAST, WIDE}
     assert PREDICTION not in RIVALS
 
 

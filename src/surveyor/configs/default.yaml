@@ -212,6 +212,9 @@ local_slam:  # matching each scan against the active submap (Cartographer's loca
   odometry_doubt_score_margin: 0.05  # score (probability) by which the pose-only match must beat the odometry one
   rotation_doubt_angle: 0.08726646259971647  # rad (5°) off the odometry heading beyond which a match is checked by a narrow search
   rotation_doubt_score_margin: 0.05  # score (probability) by which the wide match must beat the narrow one
+  wide_search_below_score: null  # correlative score below which the scan is searched again in a window grown by the predicted step; null: never
+  wide_search_per_meter: 2.0  # m of extra ± window per m of predicted step (odometry reporting a reversal as forward is off by twice the step)
+  wide_search_score_margin: 0.05  # score (probability) by which that wide match must beat the first
   prior_check_weights: [1.0, 1.0]  # [translation, rotation] weights of a second, weak-prior match; null: none
   prior_check_margin: 0.5  # fraction: the weak-prior match is taken when its misfit is lower by this much
   gap_seconds: 10.0  # s after the last scan from which a scan comes after a gap in the log (when the robot moved meanwhile)

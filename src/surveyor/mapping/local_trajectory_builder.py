@@ -36,6 +36,7 @@ from surveyor.mapping.pose_hypotheses import (
     PREDICTION,
     RIVALS,
     SKIP_LAST,
+    WIDE,
     Hypothesis,
     prefer,
 )
@@ -120,6 +121,12 @@ class LocalSlamOptions(BaseModel):
     # After the least-squares match, match again with these weak (translation, rotation) prior
     # weights and keep that pose when its misfit is lower by this fraction: the prediction,
     # not the scan, was holding the pose (None: no second match).
+    # Below this correlative score the scan is searched again in a window of ± (the usual
+    # window + wide_search_per_meter × the predicted step), taken when it scores higher by
+    # wide_search_score_margin (None: no such search).
+    wide_search_below_score: float | None = None
+    wide_search_per_meter: float = Field(2.0, ge=0.0)
+    wide_search_score_margin: float = Field(0.05, ge=0.0)
     prior_check_weights: tuple[float, float] | None = (1.0, 1.0)
     prior_check_margin: float = 0.5
     # A scan this many seconds after the last one, with the prediction moved by more than
@@ -361,7 +368,21 @@ class LocalTrajectoryBuilder:
             if skip is not None:
                 rival = Hypothesis(SKIP_LAST, skip, search.match(grid, points, skip))
                 best = self._decide(SKIP_LAST, best, rival, wo.skip_last_score_margin)
+        if o.wide_search_below_score is not None and best.score < o.wide_search_below_score:
+            best = self._wide_search(grid, points, best)
         return best
+
+    def _wide_search(self, grid: ProbabilityGrid, points: F64, best: Hypothesis) -> Hypothesis:
+        """The ``wide`` rival: a window grown by the step predicted since the last pose."""
+        o = self.options
+        last = self._last_match[1] if self._last_match is not None else best.prediction
+        step = float(np.hypot(*se2.between(last, best.prediction)[:2]))
+        rtc = o.real_time_correlative
+        window = rtc.linear_search_window + o.wide_search_per_meter * step
+        wide = RealTimeCorrelativeMatcher(rtc.model_copy(update={"linear_search_window": window}))
+        found = wide.match(grid, points, best.prediction)
+        rival = Hypothesis(WIDE, found.pose, found)
+        return self._decide(WIDE, best, rival, o.wide_search_score_margin)
 
     def _decide(
         self, doubt: str, incumbent: Hypothesis, rival: Hypothesis, margin: float

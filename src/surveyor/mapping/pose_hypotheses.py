@@ -17,6 +17,10 @@ The hypotheses, in order:
   incumbent and the wide turn must beat it.
 - ``skip_last``: blind scans only, when the incumbent scored below ``skip_last_below_score``:
   the prediction from the pose before the last, as if the last scan had not come.
+- ``wide``: when the incumbent scored below ``wide_search_below_score``, a search around the
+  prediction whose window grows with the motion predicted since the last scan
+  (``wide_search_per_meter``): odometry that reported a reversal as forward motion is wrong by
+  twice the step, far outside the usual window. Its winner is taken as the prediction too.
 """
 
 from __future__ import annotations
@@ -30,7 +34,8 @@ PREDICTION = "prediction"
 POSE_ONLY = "pose_only"
 ODOMETRY_HEADING = "odometry_heading"
 SKIP_LAST = "skip_last"
-RIVALS = (POSE_ONLY, ODOMETRY_HEADING, SKIP_LAST)
+WIDE = "wide"
+RIVALS = (POSE_ONLY, ODOMETRY_HEADING, SKIP_LAST, WIDE)
 
 
 @dataclass(frozen=True, slots=True)

@@ -3,6 +3,7 @@
 # moving scans exceeds input.sparse_step_threshold or input.sparse_turn_threshold; `--profile none`
 # maps without it, `--set` overrides any key here.
 local_slam:
+  wide_search_below_score: 0.45  # odometry over a second or a metre can be wrong by more than the window: a poor match searches wider
   odometry_calibration:
     enabled: true  # a metre of wheel travel per scan: odometry's scale and drift matter as much as its noise
   submaps:
