@@ -1,30 +1,33 @@
-"""Gaps in a log: a scan long after the last one, the robot moved meanwhile (local SLAM)."""
+"""Gaps in a log: a scan long after the last one, the robot moved meanwhile (mapping.log_gaps)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from surveyor.mapping.local_trajectory_builder import LocalSlamOptions, LocalTrajectoryBuilder
-from surveyor.odometry.pose_extrapolator import PoseExtrapolator
+from surveyor.mapping.log_gaps import GapDetector
 
 
-def _builder() -> LocalTrajectoryBuilder:
-    b = LocalTrajectoryBuilder(LocalSlamOptions(), PoseExtrapolator())
-    b._last_match = (100.0, np.zeros(3))
-    return b
+def _detector() -> GapDetector:
+    g = GapDetector(10.0, 0.5, np.radians(30.0))
+    for k in range(11):  # 0.5 m/s for 10 s
+        g.add_pose(90.0 + k, np.array([0.5 * k, 0.0, 0.0]))
+    return g
 
 
-def test_a_long_silence_with_motion_is_a_gap() -> None:
-    b = _builder()
-    assert b._after_gap(130.0, np.array([5.0, 0.0, 0.0]), blind=False)
-    assert b._after_gap(130.0, np.array([0.0, 0.0, 1.0]), blind=False)  # turned on the spot
+def test_a_long_silence_with_motion_is_a_gap_as_long_as_the_speed_covers() -> None:
+    g = _detector()
+    last = np.array([5.0, 0.0, 0.0])
+    assert g.travel_across(130.0, last + [2.0, 0.0, 0.0], blind=False) == 15.0  # 30 s at 0.5 m/s
+    assert g.travel_across(130.0, last + [0.0, 0.0, 1.0], blind=False) > 0  # turned on the spot
+    assert g.travel_across(120.0, last + [20.0, 0, 0], blind=False) == 20.0  # longer prediction
 
 
 def test_standing_still_or_a_short_silence_is_not() -> None:
-    b = _builder()
-    assert not b._after_gap(130.0, np.array([0.1, 0.0, 0.05]), blind=False)  # stood still
-    assert not b._after_gap(105.0, np.array([5.0, 0.0, 0.0]), blind=False)  # 5 s: too short
+    g = _detector()
+    last = np.array([5.0, 0.0, 0.0])
+    assert g.travel_across(130.0, last + [0.1, 0.0, 0.05], blind=False) == 0.0  # stood still
+    assert g.travel_across(105.0, last + [5.0, 0.0, 0.0], blind=False) == 0.0  # 5 s: too short
 
 
 def test_without_odometry_a_long_silence_is_a_gap() -> None:
-    assert _builder()._after_gap(130.0, np.zeros(3), blind=True)
+    assert _detector().travel_across(130.0, np.array([5.0, 0.0, 0.0]), blind=True) > 0

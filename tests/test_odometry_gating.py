@@ -41,7 +41,7 @@ def test_small_odometry_drift_is_kept() -> None:
 
 def test_the_edge_across_a_gap_is_weak_and_carries_no_odometry_twin() -> None:
     g = _graph([0.1] * 4)
-    g.nodes[3].after_gap = True
+    g.nodes[3].gap_travel = 5.0
     problem, _ = g.problem()
     # local edges: 4; odometry edges: 4 without a gap, 3 with the one across it left out
     assert len(problem.i) == 4 + 3

@@ -29,6 +29,7 @@ from surveyor.core import se2
 from surveyor.core.arrays import F64
 from surveyor.mapping.gravity_alignment import GravityEstimator
 from surveyor.mapping.imu_rotation import GyroYaw
+from surveyor.mapping.log_gaps import GapDetector
 from surveyor.mapping.motion_filter import MotionFilter, MotionFilterOptions
 from surveyor.mapping.pose_hypotheses import (
     ODOMETRY_HEADING,
@@ -210,7 +211,9 @@ class LocalResult:
     range_data: RangeData  # the full scan (tracking frame)
     inserted_into: list[Submap]  # empty when the motion filter dropped the scan
     score: float  # correlative score (mean probability), NaN when not run
-    after_gap: bool = False  # the first scan after a gap in the log (see gap_seconds)
+    # The first scan after a gap in the log (see gap_seconds): metres estimated travelled
+    # across it, the longer of the predicted motion and the robot's mean speed over the gap.
+    gap_travel: float = 0.0
 
 
 class LocalTrajectoryBuilder:
@@ -240,6 +243,8 @@ class LocalTrajectoryBuilder:
         self.prior_overruled = 0  # scans whose weak-prior match replaced the first
         self.late_scans = 0  # blind scans taken as delivered out of capture order
         self.gaps = 0  # gaps in the log met (see LocalSlamOptions.gap_seconds)
+        o = options
+        self.gap_detector = GapDetector(o.gap_seconds, o.gap_distance, o.gap_angle)
 
     # --- the stream -------------------------------------------------------------------------
 
@@ -273,8 +278,8 @@ class LocalTrajectoryBuilder:
             self._record_pose(data.stamp, predicted)
             return LocalResult(data.stamp, predicted, points, data, [], math.nan)
         pose, score = predicted, math.nan
-        gap = self._after_gap(data.stamp, predicted, blind)
-        if gap:
+        gap = self.gap_detector.travel_across(data.stamp, predicted, blind)
+        if gap > 0:
             self.gaps += 1
             self.submaps.restart()
         submap = self.submaps.matching_submap
@@ -284,17 +289,6 @@ class LocalTrajectoryBuilder:
         self.num_scans += 1
         inserted = self._insert(data, pose, parts)
         return LocalResult(data.stamp, pose, points, data, inserted, score, gap)
-
-    def _after_gap(self, stamp: float, predicted: F64, blind: bool) -> bool:
-        """Whether the scan at ``stamp`` comes after a gap: long after the last matched scan,
-        with the robot moved meanwhile (or no odometry to say it did not)."""
-        o = self.options
-        if self._last_match is None or stamp - self._last_match[0] < o.gap_seconds:
-            return False
-        if blind:
-            return True
-        step = se2.between(self._last_match[1], predicted)
-        return bool(np.hypot(step[0], step[1]) > o.gap_distance or abs(step[2]) > o.gap_angle)
 
     def _filter(self, hits: F64) -> F64:
         """The returns matching uses: voxel filter, then the adaptive voxel filter."""
@@ -422,6 +416,7 @@ class LocalTrajectoryBuilder:
             self.extrapolator.add_late_pose(stamp, pose)
             return  # nor does it set the motion rate used to deskew accumulated parts
         self.extrapolator.add_pose(stamp, pose)
+        self.gap_detector.add_pose(stamp, pose)
         if self.gravity is not None:
             self.gravity.add_matched_pose(stamp, pose)
         if self.imu_rotation is not None:

@@ -88,7 +88,7 @@ class MapBuilder(LocalSlamStream):
                 res.matched_points,
                 res.inserted_into,
                 odom,
-                res.after_gap,
+                res.gap_travel,
             )
             self.node_scans.append(res.range_data)
         self.scan_last_node.append(len(self.graph.nodes) - 1)

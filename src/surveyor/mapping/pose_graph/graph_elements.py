@@ -20,7 +20,9 @@ class Node:
     global_pose: F64
     loop_points: F64  # returns thinned for loop-closure search (tracking frame)
     odometry: F64 | None  # odometry pose at the node's time, if any
-    after_gap: bool = False  # first node after a gap in the log: weakly tied to the one before
+    # First node after a gap in the log: the metres estimated travelled across it (0: no gap).
+    # Its tie to the node before is weak, in proportion.
+    gap_travel: float = 0.0
 
 
 @dataclass(slots=True)

@@ -28,6 +28,7 @@ from surveyor.mapping.pose_graph.constraint_builder import (
     ConstraintBuilder,
     ConstraintBuilderOptions,
 )
+from surveyor.mapping.pose_graph.gap_search import GAP_SUBMAPS_FACTOR, GapSearch
 from surveyor.mapping.pose_graph.graph_elements import Constraint, Node, SubmapEntry
 from surveyor.mapping.pose_graph.problem_builder import build_problem
 from surveyor.mapping.pose_graph.search_distance import (
@@ -86,6 +87,9 @@ class PoseGraphOptions(BaseModel):
     # sides is the prediction alone: 1σ of this many m and rad per metre predicted.
     gap_translation_noise: float = Field(0.1, gt=0.0)
     gap_rotation_noise: float = Field(0.02, gt=0.0)
+    # Nodes after a gap searched against the finished submaps in a radius and window widened
+    # by three times the gap's error (pose_graph.gap_search), every one (no sampling).
+    gap_search_nodes: int = Field(30, ge=0)
     huber_scale: float = 1e1
     loop_closure_filter: AdaptiveVoxelFilterOptions = Field(
         default_factory=lambda: AdaptiveVoxelFilterOptions(
@@ -155,6 +159,9 @@ class PoseGraph:
         self.distances = GraphDistances(
             saturation_distance(options.search_window, *self._max_window)
         )
+        self.gap_search = GapSearch(
+            options.gap_search_nodes, options.gap_translation_noise, options.gap_rotation_noise
+        )
         self._ties: list[tuple[int, int]] = []  # (node, submap) loop closures already optimized
 
     # --- frames -----------------------------------------------------------------------------
@@ -183,14 +190,17 @@ class PoseGraph:
         points: F64,
         inserted_into: list[Submap],
         odom: F64 | None,
-        after_gap: bool = False,
+        gap_travel: float = 0.0,
     ) -> int:
         o = self.options
         glob = se2.compose(self.local_to_global(), local_pose)
         node_id = len(self.nodes)
         submap_ids = [self._submap_index(s) for s in inserted_into]
         prev = self.nodes[-1].local_pose if self.nodes else local_pose
-        self.distances.add_node(float(np.hypot(*(local_pose[:2] - prev[:2]))))
+        step = float(np.hypot(*(local_pose[:2] - prev[:2])))
+        self.distances.add_node(step)
+        if gap_travel > 0:
+            self.gap_search.gap(max(step, gap_travel))
         self.nodes.append(
             Node(
                 stamp,
@@ -198,7 +208,7 @@ class PoseGraph:
                 glob,
                 adaptive_voxel_filter(points, o.loop_closure_filter),
                 odom,
-                after_gap,
+                gap_travel,
             )
         )
         for sid in submap_ids:
@@ -220,10 +230,13 @@ class PoseGraph:
         finished = [k for k, e in enumerate(self.submaps) if e.submap.finished and k not in own]
         if finished:
             sub_poses = np.array([self.submaps[k].global_pose for k in finished])
-            near = self._near(sub_poses, glob[None, :])
+            after_gap = self.gap_search.take()
+            near = self._near(sub_poses, glob[None, :], after_gap)
             d = np.linalg.norm(sub_poses[near, :2] - glob[:2], axis=1)
-            for k in near[np.argsort(d)][: o.max_submaps_per_node]:
-                self._try_constraint(finished[k], node_id)
+            # After a gap the estimate may sit nearer other submaps than its own: more of them.
+            count = o.max_submaps_per_node * (GAP_SUBMAPS_FACTOR if after_gap else 1)
+            for k in near[np.argsort(d)][:count]:
+                self._try_constraint(finished[k], node_id, after_gap=after_gap)
         # A submap that just finished: search older nodes against it.
         for sid in submap_ids:
             if self.submaps[sid].submap.finished:
@@ -272,10 +285,14 @@ class PoseGraph:
         for sid in range(len(self.submaps)):
             self._search_old_nodes(sid)
 
-    def _near(self, submap_poses: F64, node_poses: F64) -> NDArray[np.intp]:
-        """Indices (into whichever side is a batch) of pairs within the constraint distance."""
+    def _near(
+        self, submap_poses: F64, node_poses: F64, after_gap: bool = False
+    ) -> NDArray[np.intp]:
+        """Indices (into whichever side is a batch) of pairs within the constraint distance
+        (widened by the gap's error for the nodes just after a gap)."""
         d = np.linalg.norm(node_poses[:, :2] - submap_poses[:, :2], axis=1)
-        return np.flatnonzero(d <= self.options.constraint_builder.max_constraint_distance)
+        limit = self.options.constraint_builder.max_constraint_distance
+        return np.flatnonzero(d <= (self.gap_search.radius(limit) if after_gap else limit))
 
     def _anchors(self) -> dict[int, int]:
         """Finished submap → its middle node (where the submap sits on the trajectory)."""
@@ -297,15 +314,19 @@ class PoseGraph:
         d = self.distances.distance(nid, sid, ids[len(ids) // 2])
         return window_for(d, self.options.search_window, *self._max_window)
 
-    def _try_constraint(self, sid: int, nid: int, sampled: bool = True) -> None:
-        if sampled and not self.builder.sample(sid):
+    def _try_constraint(
+        self, sid: int, nid: int, sampled: bool = True, after_gap: bool = False
+    ) -> None:
+        if sampled and not after_gap and not self.builder.sample(sid):
             return
         entry = self.submaps[sid]
         node = self.nodes[nid]
         guess = se2.between(entry.global_pose, node.global_pose)
-        m = self.builder.match(
-            sid, entry.submap, node.loop_points, guess, window=self.search_window(sid, nid)
-        )
+        window = self.search_window(sid, nid)
+        if after_gap:
+            window = self.gap_search.window(*window)
+            self.gap_search.searches += 1
+        m = self.builder.match(sid, entry.submap, node.loop_points, guess, window=window)
         if m is None:
             return
         cb = self.options.constraint_builder

@@ -73,7 +73,7 @@ def build_problem(
         parts_h.append(np.zeros(m))
         has = np.array([n.odometry is not None for n in nodes])
         # Across a gap the local edge already carries the odometry's motion, weakly.
-        gap = np.array([n.after_gap for n in nodes])
+        gap = np.array([n.gap_travel > 0 for n in nodes])
         both = np.flatnonzero(has[:-1] & has[1:] & ~gap[1:])
         use_odometry = o.odometry_translation_weight > 0 or o.odometry_rotation_weight > 0
         if len(both) and use_odometry:
@@ -111,13 +111,14 @@ def _local_weights(
 ) -> tuple[np.ndarray, np.ndarray]:
     """√information of the local-SLAM edges between consecutive nodes: the configured weights,
     except into a node after a gap, whose edge is only the prediction across the gap: its
-    1σ grows with the distance predicted (gap_*_noise per metre, at least one metre's)."""
+    1σ grows with the distance travelled across it (gap_*_noise per metre, at least one)."""
     m = len(nodes) - 1
     tw = np.full(m, o.local_slam_pose_translation_weight)
     rw = np.full(m, o.local_slam_pose_rotation_weight)
-    gap = np.flatnonzero([n.after_gap for n in nodes[1:]])
+    travel = np.array([n.gap_travel for n in nodes[1:]])
+    gap = np.flatnonzero(travel > 0)
     if len(gap):
-        dist = np.maximum(np.hypot(motion[gap, 0], motion[gap, 1]), 1.0)
+        dist = np.maximum(np.maximum(np.hypot(motion[gap, 0], motion[gap, 1]), travel[gap]), 1.0)
         tw[gap] = 1.0 / (o.gap_translation_noise * dist)
         rw[gap] = 1.0 / (o.gap_rotation_noise * dist)
     return tw, rw
