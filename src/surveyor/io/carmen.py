@@ -271,7 +271,9 @@ class CarmenReader:
                         f"line {n}: stamps resolve only {step:g} s ({token!r}): records are "
                         f"stamped by file order instead, {_RECORD_STEP_S} s apart"
                     )
-                synthetic = max(stamp, synthetic + _RECORD_STEP_S)
+                # From the first coarse stamp on, file order alone: the coarse value's own
+                # steps (10⁴ s) would open gaps that never happened.
+                synthetic = stamp if synthetic == -math.inf else synthetic + _RECORD_STEP_S
                 stamp = synthetic
                 for _, msg in msgs:
                     msg.stamp = stamp

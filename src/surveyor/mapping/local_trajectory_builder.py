@@ -123,10 +123,12 @@ class LocalSlamOptions(BaseModel):
     # weights and keep that pose when its misfit is lower by this fraction: the prediction,
     # not the scan, was holding the pose (None: no second match).
     # Below this correlative score the scan is searched again in a window of ± (the usual
-    # window + wide_search_per_meter × the predicted step), taken when it scores higher by
+    # window + wide_search_per_meter × the predicted step, at most wide_search_max_window m;
+    # headings within rotation_doubt_angle), taken when it scores higher by
     # wide_search_score_margin (None: no such search).
     wide_search_below_score: float | None = None
     wide_search_per_meter: float = Field(2.0, ge=0.0)
+    wide_search_max_window: float = Field(1.0, gt=0.0)
     wide_search_score_margin: float = Field(0.05, ge=0.0)
     prior_check_weights: tuple[float, float] | None = (1.0, 1.0)
     prior_check_margin: float = 0.5
@@ -137,6 +139,9 @@ class LocalSlamOptions(BaseModel):
     gap_seconds: float = Field(10.0, gt=0.0)
     gap_distance: float = Field(0.5, ge=0.0)
     gap_angle: float = Field(math.radians(30.0), ge=0.0)
+    # When odometry was recorded through the silence, it is a gap only if the prediction
+    # moved more than this (m): shorter, odometry bridges it like any other step.
+    recorded_gap_distance: float = Field(5.0, ge=0.0)
     without_odometry: WithoutOdometryOptions = Field(
         default_factory=lambda: WithoutOdometryOptions()
     )
@@ -244,7 +249,9 @@ class LocalTrajectoryBuilder:
         self.late_scans = 0  # blind scans taken as delivered out of capture order
         self.gaps = 0  # gaps in the log met (see LocalSlamOptions.gap_seconds)
         o = options
-        self.gap_detector = GapDetector(o.gap_seconds, o.gap_distance, o.gap_angle)
+        self.gap_detector = GapDetector(
+            o.gap_seconds, o.gap_distance, o.gap_angle, o.recorded_gap_distance
+        )
 
     # --- the stream -------------------------------------------------------------------------
 
@@ -278,7 +285,9 @@ class LocalTrajectoryBuilder:
             self._record_pose(data.stamp, predicted)
             return LocalResult(data.stamp, predicted, points, data, [], math.nan)
         pose, score = predicted, math.nan
-        gap = self.gap_detector.travel_across(data.stamp, predicted, blind)
+        gap = self.gap_detector.travel_across(
+            data.stamp, predicted, blind, self._odometry_silence(data.stamp)
+        )
         if gap > 0:
             self.gaps += 1
             self.submaps.restart()
@@ -296,6 +305,11 @@ class LocalTrajectoryBuilder:
         return adaptive_voxel_filter(
             voxel_filter(hits, o.voxel_filter_size), o.adaptive_voxel_filter
         )
+
+    def _odometry_silence(self, stamp: float) -> float:
+        if self._last_match is None:
+            return 0.0
+        return self.extrapolator.odometry_silence(self._last_match[0], stamp)
 
     def _is_blind(self, stamp: float) -> bool:
         blind = self.options.without_odometry.enabled and not self.extrapolator.uses_odometry_at(
@@ -372,8 +386,15 @@ class LocalTrajectoryBuilder:
         last = self._last_match[1] if self._last_match is not None else best.prediction
         step = float(np.hypot(*se2.between(last, best.prediction)[:2]))
         rtc = o.real_time_correlative
-        window = rtc.linear_search_window + o.wide_search_per_meter * step
-        wide = RealTimeCorrelativeMatcher(rtc.model_copy(update={"linear_search_window": window}))
+        window = min(
+            rtc.linear_search_window + o.wide_search_per_meter * step, o.wide_search_max_window
+        )
+        # Odometry that got the direction wrong still turned right: heading within the doubt.
+        update = {
+            "linear_search_window": window,
+            "angular_search_window": min(o.rotation_doubt_angle, rtc.angular_search_window),
+        }
+        wide = RealTimeCorrelativeMatcher(rtc.model_copy(update=update))
         found = wide.match(grid, points, best.prediction)
         rival = Hypothesis(WIDE, found.pose, found)
         return self._decide(WIDE, best, rival, o.wide_search_score_margin)

@@ -2,9 +2,9 @@
 
 A scan ``gap_seconds`` after the last matched one, with the prediction moved more than
 ``gap_distance`` or turned more than ``gap_angle`` (or no odometry to tell), comes after a gap.
-How far the robot went across it is estimated as the longer of the predicted motion (odometry
-cut short by the gap draws a straight line between its ends) and what the robot's mean speed
-while moving covers in the gap's time.
+How far the robot went across it: the predicted motion when odometry was recorded through the
+gap; where odometry is missing too (it then draws a straight line between its ends), the
+longer of that and what the robot's mean speed while moving covers in the silent time.
 """
 
 from __future__ import annotations
@@ -20,8 +20,17 @@ MOVING_STEP_M = 0.01  # matched steps shorter than this are standing, not moving
 
 
 class GapDetector:
-    def __init__(self, gap_seconds: float, gap_distance: float, gap_angle: float) -> None:
+    def __init__(
+        self,
+        gap_seconds: float,
+        gap_distance: float,
+        gap_angle: float,
+        recorded_gap_distance: float = 5.0,
+    ) -> None:
         self.gap_seconds = gap_seconds
+        # With odometry recorded through the silence, only a longer predicted motion than
+        # this (m) is a gap: shorter, odometry bridges it as it does any step.
+        self.recorded_gap_distance = recorded_gap_distance
         self.gap_distance = gap_distance
         self.gap_angle = gap_angle
         self._last: tuple[float, F64] | None = None
@@ -38,8 +47,11 @@ class GapDetector:
                 self._moving_seconds += stamp - t0
         self._last = (stamp, np.asarray(pose, dtype=np.float64).copy())
 
-    def travel_across(self, stamp: float, predicted: F64, blind: bool) -> float:
-        """Metres travelled across a gap before the scan at ``stamp``; 0 when there is none."""
+    def travel_across(
+        self, stamp: float, predicted: F64, blind: bool, odometry_silence: float = 0.0
+    ) -> float:
+        """Metres travelled across a gap before the scan at ``stamp``; 0 when there is none.
+        ``odometry_silence``: the longest stretch of the gap odometry did not record (s)."""
         if self._last is None or stamp - self._last[0] < self.gap_seconds:
             return 0.0
         t0, last = self._last
@@ -47,5 +59,7 @@ class GapDetector:
         dist = float(math.hypot(step[0], step[1]))
         if not blind and dist <= self.gap_distance and abs(step[2]) <= self.gap_angle:
             return 0.0
+        if not blind and odometry_silence < self.gap_seconds:  # odometry saw the whole way
+            return dist if dist > self.recorded_gap_distance else 0.0
         speed = self._moved / self._moving_seconds if self._moving_seconds > 0 else 0.0
         return max(dist, speed * (stamp - t0), 1e-3)

@@ -51,6 +51,14 @@ class OdometryBuffer:
             self._t[: self._n], self._p[: self._n], np.asarray(t) - self.time_offset
         )
 
+    def longest_silence(self, t0: float, t1: float) -> float:
+        """Seconds of the longest stretch between samples (or an end of the buffer) inside
+        ``[t0, t1]`` (stamps as used, time offset applied): how much of it odometry missed."""
+        t = self._t[: self._n] + self.time_offset
+        inside = t[(t > t0) & (t < t1)]
+        edges = np.concatenate([[t0], inside, [t1]])
+        return float(np.max(np.diff(edges)))
+
     def raw(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Stamps (without the offset) and poses buffered so far (views)."""
         return self._t[: self._n], self._p[: self._n]

@@ -40,6 +40,12 @@ class PoseExtrapolator:
     def uses_odometry_at(self, t: float) -> bool:
         return self.odometry is not None and self.odometry.covers(t, tolerance=0.5)
 
+    def odometry_silence(self, t0: float, t1: float) -> float:
+        """Longest stretch of ``[t0, t1]`` without odometry (all of it without odometry)."""
+        if self.odometry is None:
+            return t1 - t0
+        return self.odometry.longest_silence(t0, t1)
+
     def odometry_at(self, t: float) -> F64 | None:
         """The odometry pose interpolated at ``t``, when odometry covers it."""
         if self.uses_odometry_at(t):

@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-
 GAP_SUBMAPS_FACTOR = 4  # times max_submaps_per_node searched per node after a gap
 
 
