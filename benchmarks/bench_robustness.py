@@ -129,7 +129,8 @@ def carmen_runs(data: Path) -> tuple[list[Run], dict[str, np.ndarray]]:
 
 def carmen_table(runs: dict[str, Run], truths: dict[str, np.ndarray]) -> list[str]:
     rows = [
-        "| log | odometry | profile | ATE mean (m) | ATE RMSE (m) | target (m) | walls p95 (m) | loop closures | wall (s) |",
+        "| log | odometry | profile | ATE mean (m) | ATE RMSE (m) | target (m) | walls p95 (m) | "
+        "loop closures | wall (s) |",
         "|---|---|---|---:|---:|---|---:|---:|---:|",
     ]
     misses: list[str] = []
@@ -152,14 +153,17 @@ def carmen_table(runs: dict[str, Run], truths: dict[str, np.ndarray]) -> list[st
             if p95 > WALLS_MUST:
                 misses.append(f"{key} walls p95 {p95:.2f} m > {WALLS_MUST}")
             rows.append(
-                f"| {name} | {what} | {r.report.get('profile') or 'none'} | {mean:.3f} | {rmse:.3f} | "
-                f"{target} | {p95:.3f} | {r.report.get('loop_closure_constraints')} | {r.wall:.0f} |"
+                f"| {name} | {what} | {r.report.get('profile') or 'none'} | {mean:.3f} | "
+                f"{rmse:.3f} | "
+                f"{target} | {p95:.3f} | {r.report.get('loop_closure_constraints')} | "
+                f"{r.wall:.0f} |"
             )
     zero = runs["zero/aces"].report
     rows.append("")
     rows.append(
         f"All-zero stamps (aces): {zero.get('scans_used')} of {len(truths['aces'])} scans mapped; "
-        f"the report says: {next((p for p in zero.get('problems', []) if 'stamped 0' in str(p)), 'nothing')}"
+        "the report says: "
+        f"{next((p for p in zero.get('problems', []) if 'stamped 0' in str(p)), 'nothing')}"
     )
     return rows + [""] + _verdict(misses)
 
@@ -208,7 +212,8 @@ def relations_on(out: Path, rel_path: Path, kept: np.ndarray) -> float:
 
 def bag_table(runs: dict[str, Run], data: Path) -> list[str]:
     rows = [
-        "| log | variant | profile | scans | rel. error (m) | full rate, same relations (m) | ratio | must | walls p95 (m) | wall (s) |",
+        "| log | variant | profile | scans | rel. error (m) | full rate, same relations (m) | "
+        "ratio | must | walls p95 (m) | wall (s) |",
         "|---|---|---|---:|---:|---:|---:|---|---:|---:|",
     ]
     misses: list[str] = []
@@ -232,7 +237,8 @@ def bag_table(runs: dict[str, Run], data: Path) -> list[str]:
                 else f"laser {LEVER_ARM} m ahead"
             )
             rows.append(
-                f"| {name} | {what} | {r.report.get('profile') or 'none'} | {r.report.get('scans_used')} | "
+                f"| {name} | {what} | {r.report.get('profile') or 'none'} | "
+                f"{r.report.get('scans_used')} | "
                 f"{err:.4f} | {base:.4f} | {ratio:.2f} | ≤ {must} | {p95:.3f} | {r.wall:.0f} |"
             )
     return rows + [""] + _verdict(misses)
@@ -254,9 +260,12 @@ def main() -> None:
         sys.exit(f"no real data under {args.data}")
     load0 = load_average()
     body: list[str] = [
-        "Command: `make bench-robustness` (`.venv/bin/python benchmarks/bench_robustness.py --data ../shared/data`).  ",
-        f"Date: {dt.date.today()}; Python {sys.version.split()[0]}, 2 cores, {args.workers} runs at a time "
-        f"(1-min load average {load0} at the start, LOAD_END at the end). One default configuration; "
+        "Command: `make bench-robustness` (`.venv/bin/python benchmarks/bench_robustness.py "
+        "--data ../shared/data`).  ",
+        f"Date: {dt.date.today()}; Python {sys.version.split()[0]}, 2 cores, {args.workers} runs "
+        "at a time "
+        f"(1-min load average {load0} at the start, LOAD_END at the end). One default "
+        "configuration; "
         "the profile column is what `surveyor map` chose from the log.",
         "",
     ]
@@ -264,10 +273,14 @@ def main() -> None:
         runs, truths = carmen_runs(args.data)
         run_all(runs, args.workers)
         body += [
-            "**CARMEN corrected logs** (`../shared/data/carmen/*-corrected.log.gz`): ATE at the scanner "
-            "against the corrected poses, SE(2)-aligned, scans paired in file order; walls p95: 95th "
-            "percentile distance of the map's walls to the corrected poses' map (`surveyor map --method "
-            f"odometry` of the corrected log), must ≤ {WALLS_MUST} m (no doubled or rotated corridors).",
+            "**CARMEN corrected logs** (`../shared/data/carmen/*-corrected.log.gz`): ATE at the "
+            "scanner "
+            "against the corrected poses, SE(2)-aligned, scans paired in file order; walls p95: "
+            "95th "
+            "percentile distance of the map's walls to the corrected poses' map (`surveyor map "
+            "--method "
+            f"odometry` of the corrected log), must ≤ {WALLS_MUST} m (no doubled or rotated "
+            "corridors).",
             "",
             *carmen_table({r.name: r for r in runs}, truths),
             "",
@@ -276,8 +289,10 @@ def main() -> None:
         runs_b = bag_runs(args.data)
         run_all(runs_b, args.workers)
         body += [
-            "**Freiburg bags** (`../shared/data/slam2d/*.sort.bag`): mean relation translation error at "
-            "the scanner over the relations whose two scans the variant kept, against the full-rate run "
+            "**Freiburg bags** (`../shared/data/slam2d/*.sort.bag`): mean relation translation "
+            "error at "
+            "the scanner over the relations whose two scans the variant kept, against the "
+            "full-rate run "
             "on the same relations; walls p95 against the full-rate run's map.",
             "",
             *bag_table({r.name: r for r in runs_b}, args.data),
