@@ -8,34 +8,35 @@ from surveyor.mapping.log_gaps import GapDetector
 
 
 def _detector() -> GapDetector:
-    g = GapDetector(10.0, 0.5, np.radians(30.0))
+    g = GapDetector(10.0, 5.0)
     for k in range(11):  # 0.5 m/s for 10 s
         g.add_pose(90.0 + k, np.array([0.5 * k, 0.0, 0.0]))
     return g
 
 
-def test_a_long_silence_with_motion_is_a_gap_as_long_as_the_speed_covers() -> None:
+def test_a_long_silence_over_a_long_way_is_a_gap() -> None:
     g = _detector()
     last = np.array([5.0, 0.0, 0.0])
-    # 30 s at 0.5 m/s, odometry silent as long: 15 m; recorded through the gap: its 2 m
-    assert g.travel_across(130.0, last + [2.0, 0.0, 0.0], blind=False, odometry_silence=30) == 15
-    assert g.travel_across(130.0, last + [2.0, 0.0, 0.0], blind=False, odometry_silence=1) == 0
+    # 6 m predicted over 30 s at 0.5 m/s with odometry silent as long: 15 m travelled
+    assert g.travel_across(130.0, last + [6.0, 0.0, 0.0], blind=False, odometry_silence=30) == 15
+    # odometry recorded through it: its 8 m
     assert g.travel_across(130.0, last + [8.0, 0.0, 0.0], blind=False, odometry_silence=1) == 8
-    turned = g.travel_across(130.0, last + [0.0, 0.0, 1.0], blind=False, odometry_silence=30)
-    assert turned > 0  # turned on the spot
-    longer = g.travel_across(120.0, last + [20.0, 0, 0], blind=False, odometry_silence=20)
-    assert longer == 20.0  # the prediction is longer than the speed covers
+    assert g.travel_across(130.0, last, blind=True) == 15  # no odometry: the speed's
 
 
-def test_standing_still_or_a_short_silence_is_not() -> None:
+def test_a_short_way_or_a_short_silence_is_not() -> None:
     g = _detector()
     last = np.array([5.0, 0.0, 0.0])
-    assert g.travel_across(130.0, last + [0.1, 0.0, 0.05], blind=False) == 0.0  # stood still
-    assert g.travel_across(105.0, last + [5.0, 0.0, 0.0], blind=False) == 0.0  # 5 s: too short
-
-
-def test_without_odometry_a_long_silence_is_a_gap() -> None:
-    assert _detector().travel_across(130.0, np.array([5.0, 0.0, 0.0]), blind=True) > 0
+    # odometry recorded through the silence, 2 m: bridged like any step
+    assert g.travel_across(130.0, last + [2.0, 0.0, 0.0], blind=False, odometry_silence=1) == 0
+    # stood still, then moved 2 m, odometry silent meanwhile: no gap
+    assert g.travel_across(130.0, last + [2.0, 0.0, 0.0], blind=False, odometry_silence=30) == 0
+    # a sparse log's slow stretch: 12 s at 0.3 m/s mean speed stays under 5 m
+    slow = GapDetector(10.0, 5.0)
+    for k in range(11):
+        slow.add_pose(90.0 + 3 * k, np.array([0.9 * k, 0.0, 0.0]))
+    assert slow.travel_across(132.0, np.array([10.0, 0.0, 0.0]), False, odometry_silence=12) == 0
+    assert g.travel_across(105.0, last + [8.0, 0.0, 0.0], blind=False) == 0.0  # 5 s: too short
 
 
 def test_the_search_after_a_gap_widens_with_the_travel_and_lasts_its_nodes() -> None:

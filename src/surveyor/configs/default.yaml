@@ -218,10 +218,8 @@ local_slam:  # matching each scan against the active submap (Cartographer's loca
   wide_search_score_margin: 0.05  # score (probability) by which that wide match must beat the first
   prior_check_weights: [1.0, 1.0]  # [translation, rotation] weights of a second, weak-prior match; null: none
   prior_check_margin: 0.5  # fraction: the weak-prior match is taken when its misfit is lower by this much
-  gap_seconds: 10.0  # s after the last scan from which a scan comes after a gap in the log (when the robot moved meanwhile)
-  gap_distance: 0.5  # m the prediction must have moved over that time to count as a gap (or no odometry to tell)
-  gap_angle: 0.5235987755982988  # rad (30°) the prediction must have turned, the alternative to gap_distance
-  recorded_gap_distance: 5.0  # m: with odometry recorded through the silence, a gap only when the prediction moved more than this
+  gap_seconds: 10.0  # s after the last scan from which a scan may come after a gap in the log
+  gap_travel: 5.0  # m the prediction must have moved meanwhile (without odometry: the robot's mean speed over the silence)
   without_odometry:  # matching of scans that no odometry covers (laser-only logs, odometry gaps)
     enabled: true  # use these settings for such scans (false: they are matched like the others)
     prediction_damping: 0.5  # fraction (0-1) of the last matched motion repeated as the prediction

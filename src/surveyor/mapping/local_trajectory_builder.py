@@ -132,16 +132,12 @@ class LocalSlamOptions(BaseModel):
     wide_search_score_margin: float = Field(0.05, ge=0.0)
     prior_check_weights: tuple[float, float] | None = (1.0, 1.0)
     prior_check_margin: float = 0.5
-    # A scan this many seconds after the last one, with the prediction moved by more than
-    # gap_distance m or gap_angle rad (or no odometry to tell), comes after a gap in the log:
-    # the active submaps are finished and the pose graph ties it to the scans before by its
-    # prediction only, weakly (pose_graph.gap_*), so loop closure can place it.
+    # A scan this many seconds after the last one, the prediction having moved more than
+    # gap_travel m meanwhile (mapping.log_gaps), comes after a gap in the
+    # log: the active submaps are finished and the pose graph ties it to the scans before by
+    # its prediction only, weakly (pose_graph.gap_*), so loop closure can place it.
     gap_seconds: float = Field(10.0, gt=0.0)
-    gap_distance: float = Field(0.5, ge=0.0)
-    gap_angle: float = Field(math.radians(30.0), ge=0.0)
-    # When odometry was recorded through the silence, it is a gap only if the prediction
-    # moved more than this (m): shorter, odometry bridges it like any other step.
-    recorded_gap_distance: float = Field(5.0, ge=0.0)
+    gap_travel: float = Field(5.0, ge=0.0)
     without_odometry: WithoutOdometryOptions = Field(
         default_factory=lambda: WithoutOdometryOptions()
     )
@@ -249,9 +245,7 @@ class LocalTrajectoryBuilder:
         self.late_scans = 0  # blind scans taken as delivered out of capture order
         self.gaps = 0  # gaps in the log met (see LocalSlamOptions.gap_seconds)
         o = options
-        self.gap_detector = GapDetector(
-            o.gap_seconds, o.gap_distance, o.gap_angle, o.recorded_gap_distance
-        )
+        self.gap_detector = GapDetector(o.gap_seconds, o.gap_travel)
 
     # --- the stream -------------------------------------------------------------------------
 

@@ -1,10 +1,12 @@
 """Gaps in a log: stretches where nothing was recorded while the robot drove on.
 
-A scan ``gap_seconds`` after the last matched one, with the prediction moved more than
-``gap_distance`` or turned more than ``gap_angle`` (or no odometry to tell), comes after a gap.
-How far the robot went across it: the predicted motion when odometry was recorded through the
-gap; where odometry is missing too (it then draws a straight line between its ends), the
-longer of that and what the robot's mean speed while moving covers in the silent time.
+A scan ``gap_seconds`` after the last matched one comes after a gap when the prediction moved
+more than ``gap_travel`` metres meanwhile (without odometry: when the robot's mean speed while
+moving covers that in the silent time). A robot that stood still for long and then moved a
+metre did not leave a gap. How far the robot went across a gap — what sizes the search after
+it — is the predicted motion when odometry was recorded through the silence; where odometry was
+silent too (it then draws a straight line between its ends), the longer of that and what the
+mean speed covers in the silent time.
 """
 
 from __future__ import annotations
@@ -20,19 +22,9 @@ MOVING_STEP_M = 0.01  # matched steps shorter than this are standing, not moving
 
 
 class GapDetector:
-    def __init__(
-        self,
-        gap_seconds: float,
-        gap_distance: float,
-        gap_angle: float,
-        recorded_gap_distance: float = 5.0,
-    ) -> None:
+    def __init__(self, gap_seconds: float, gap_travel: float) -> None:
         self.gap_seconds = gap_seconds
-        # With odometry recorded through the silence, only a longer predicted motion than
-        # this (m) is a gap: shorter, odometry bridges it as it does any step.
-        self.recorded_gap_distance = recorded_gap_distance
-        self.gap_distance = gap_distance
-        self.gap_angle = gap_angle
+        self.gap_travel = gap_travel
         self._last: tuple[float, F64] | None = None
         self._moved = 0.0  # m of matched motion between scans while moving, and its seconds
         self._moving_seconds = 0.0
@@ -56,10 +48,11 @@ class GapDetector:
             return 0.0
         t0, last = self._last
         step = se2.between(last, predicted)
-        dist = float(math.hypot(step[0], step[1]))
-        if not blind and dist <= self.gap_distance and abs(step[2]) <= self.gap_angle:
-            return 0.0
-        if not blind and odometry_silence < self.gap_seconds:  # odometry saw the whole way
-            return dist if dist > self.recorded_gap_distance else 0.0
+        predicted_m = float(math.hypot(step[0], step[1]))
         speed = self._moved / self._moving_seconds if self._moving_seconds > 0 else 0.0
-        return max(dist, speed * (stamp - t0), 1e-3)
+        covered = speed * (stamp - t0)
+        if (covered if blind else predicted_m) <= self.gap_travel:
+            return 0.0
+        if blind or odometry_silence >= self.gap_seconds:
+            return max(predicted_m, covered)
+        return predicted_m
