@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import LogMapper, need
 from surveyor.eval.ate import ate_in_order
 from surveyor.eval.choices import Alignment
 from surveyor.io.carmen_variant import read_flaser_poses, write_carmen_variant
 from surveyor.sim.odometry_corruption import OdometryCorruption, corrupt_trajectory
+from tests.conftest import LogMapper, need
 
 
 @pytest.fixture(scope="module")
