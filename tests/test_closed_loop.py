@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from surveyor.core.errors import ConfigError
@@ -49,6 +49,8 @@ coord = st.floats(-20, 20, allow_nan=False)
 @settings(max_examples=300, deadline=None)
 @given(coord, coord, st.floats(-math.pi, math.pi), coord, coord, st.floats(0.01, 5))
 def test_ray_circle_hits_lie_on_the_circle_and_misses_really_miss(ox, oy, a, cx, cy, r):
+    # An origin on the circle itself is ambiguous (a hit at 0 or, tangent, a miss): left out.
+    assume(abs(math.hypot(ox - cx, oy - cy) - r) > 1e-9 * (1 + r))
     dx, dy = math.cos(a), math.sin(a)
     t = ray_circle_distance(ox, oy, dx, dy, cx, cy, r)
     # closest approach of the (forward) ray to the centre
