@@ -67,14 +67,14 @@ def build_problem(
         parts_i.append(seq)
         parts_j.append(seq + 1)
         parts_z.append(se2.between(local[:-1], local[1:]))
-        tw_local, rw_local = _local_weights(nodes, parts_z[1], o)
+        travel = np.array([n.gap_travel for n in nodes[1:]])  # > 0: the node follows a gap
+        tw_local, rw_local = _local_weights(travel, parts_z[1], o)
         parts_tw.append(tw_local)
         parts_rw.append(rw_local)
         parts_h.append(np.zeros(m))
         has = np.array([n.odometry is not None for n in nodes])
         # Across a gap the local edge already carries the odometry's motion, weakly.
-        gap = np.array([n.gap_travel > 0 for n in nodes])
-        both = np.flatnonzero(has[:-1] & has[1:] & ~gap[1:])
+        both = np.flatnonzero(has[:-1] & has[1:] & (travel <= 0))
         use_odometry = o.odometry_translation_weight > 0 or o.odometry_rotation_weight > 0
         if len(both) and use_odometry:
             odo = np.array([n.odometry if n.odometry is not None else np.zeros(3) for n in nodes])
@@ -107,15 +107,14 @@ def build_problem(
 
 
 def _local_weights(
-    nodes: Sequence[Node], motion: np.ndarray, o: ProblemWeights
+    travel: np.ndarray, motion: np.ndarray, o: ProblemWeights
 ) -> tuple[np.ndarray, np.ndarray]:
     """√information of the local-SLAM edges between consecutive nodes: the configured weights,
     except into a node after a gap, whose edge is only the prediction across the gap: its
     1σ grows with the distance travelled across it (gap_*_noise per metre, at least one)."""
-    m = len(nodes) - 1
+    m = len(travel)
     tw = np.full(m, o.local_slam_pose_translation_weight)
     rw = np.full(m, o.local_slam_pose_rotation_weight)
-    travel = np.array([n.gap_travel for n in nodes[1:]])
     gap = np.flatnonzero(travel > 0)
     if len(gap):
         dist = np.maximum(np.maximum(np.hypot(motion[gap, 0], motion[gap, 1]), travel[gap]), 1.0)
