@@ -3,6 +3,7 @@
 # moving scans exceeds input.sparse_step_threshold or input.sparse_turn_threshold; `--profile none`
 # maps without it, `--set` overrides any key here.
 local_slam:
+  odometry_doubt_distance: .inf  # no pose-only rival: past matched motion says nothing of a metre-long step that odometry does not say better
   wide_search_below_score: 0.4  # odometry over a second or a metre can be wrong by more than the window: a poor match searches wider
   wide_search_score_margin: 0.15  # and must win clearly: sparse submaps score low, and corridors offer look-alike places a metre off
   odometry_calibration:
