@@ -56,7 +56,7 @@ LEVER_ARM = 0.2  # m
 PERFECT_MUST = 0.05  # m ATE, corrected logs with their own odometry
 GOAL = 0.10  # m ATE, corrupted odometry
 THIN_MUST, LEVER_MUST = 2.0, 1.1  # ratios to the full-rate relation error
-WALLS_MUST = 0.2  # m, 95th percentile of wall distance to the reference map
+KNOWN_MUST = 0.8  # share of the map's known area that the reference map knows too
 
 
 @dataclass
@@ -81,13 +81,15 @@ def run_all(runs: list[Run], workers: int) -> None:
             print(f"  {r.name}: {r.wall:.0f} s, profile {r.report.get('profile')}", flush=True)
 
 
-def walls_p95(reference: Path, mapped: Path) -> tuple[float, float]:
-    """(p95 wall distance of ``mapped`` to ``reference`` in m, SSIM) after alignment."""
+def consistency(reference: Path, mapped: Path) -> tuple[float, float]:
+    """(share of ``mapped``'s known area known to ``reference``, p95 distance of its walls to
+    the reference's walls in m) after alignment: a doubled or turned corridor lies where the
+    reference knows nothing."""
     out, _ = run_surveyor(
         "compare-maps", str(reference / "map.yaml"), str(mapped / "map.yaml"), "--json"
     )
     c = json.loads(out)
-    return float(c["distance_b_to_a_p95_m"]), float(c["ssim"])
+    return float(c["b_known_in_a"]), float(c["distance_b_to_a_p95_m"])
 
 
 # --- CARMEN cases ---------------------------------------------------------------------------
@@ -129,9 +131,9 @@ def carmen_runs(data: Path) -> tuple[list[Run], dict[str, np.ndarray]]:
 
 def carmen_table(runs: dict[str, Run], truths: dict[str, np.ndarray]) -> list[str]:
     rows = [
-        "| log | odometry | profile | ATE mean (m) | ATE RMSE (m) | target (m) | walls p95 (m) | "
-        "loop closures | wall (s) |",
-        "|---|---|---|---:|---:|---|---:|---:|---:|",
+        "| log | odometry | profile | ATE mean (m) | ATE RMSE (m) | target (m) | known in ref. | "
+        "walls p95 (m) | loop closures | wall (s) |",
+        "|---|---|---|---:|---:|---|---:|---:|---:|---:|",
     ]
     misses: list[str] = []
     for name, (_stem, peer) in CARMEN.items():
@@ -146,17 +148,17 @@ def carmen_table(runs: dict[str, Run], truths: dict[str, np.ndarray]) -> list[st
         for key, what, target in keys:
             r = runs[key]
             mean, rmse = scanner_ate(r.out, truths[name])
-            p95, _ = walls_p95(ref, r.out)
+            known, p95 = consistency(ref, r.out)
             limit = PERFECT_MUST if what.startswith("perfect") else peer
             if mean > limit:
                 misses.append(f"{key} {mean:.3f} m > {limit}")
-            if p95 > WALLS_MUST:
-                misses.append(f"{key} walls p95 {p95:.2f} m > {WALLS_MUST}")
+            if known < KNOWN_MUST:
+                misses.append(f"{key} known in reference {known:.2f} < {KNOWN_MUST}")
             rows.append(
                 f"| {name} | {what} | {r.report.get('profile') or 'none'} | {mean:.3f} | "
                 f"{rmse:.3f} | "
-                f"{target} | {p95:.3f} | {r.report.get('loop_closure_constraints')} | "
-                f"{r.wall:.0f} |"
+                f"{target} | {known:.2f} | {p95:.3f} | "
+                f"{r.report.get('loop_closure_constraints')} | {r.wall:.0f} |"
             )
     zero = runs["zero/aces"].report
     rows.append("")
@@ -213,8 +215,8 @@ def relations_on(out: Path, rel_path: Path, kept: np.ndarray) -> float:
 def bag_table(runs: dict[str, Run], data: Path) -> list[str]:
     rows = [
         "| log | variant | profile | scans | rel. error (m) | full rate, same relations (m) | "
-        "ratio | must | walls p95 (m) | wall (s) |",
-        "|---|---|---|---:|---:|---:|---:|---|---:|---:|",
+        "ratio | must | known in ref. | walls p95 (m) | wall (s) |",
+        "|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|",
     ]
     misses: list[str] = []
     for name in BAGS:
@@ -225,12 +227,12 @@ def bag_table(runs: dict[str, Run], data: Path) -> list[str]:
             kept = np.sort(read_tum(r.out / "scan_poses.tum").stamps)
             err = relations_on(r.out, rel, kept)
             base = relations_on(full.out, rel, kept)
-            p95, _ = walls_p95(full.out, r.out)
+            known, p95 = consistency(full.out, r.out)
             ratio = err / base
             if ratio > must:
                 misses.append(f"{variant}/{name} ratio {ratio:.2f} > {must}")
-            if p95 > WALLS_MUST:
-                misses.append(f"{variant}/{name} walls p95 {p95:.2f} m > {WALLS_MUST}")
+            if known < KNOWN_MUST:
+                misses.append(f"{variant}/{name} known in reference {known:.2f} < {KNOWN_MUST}")
             what = (
                 f"{THIN_HZ} Hz, cuts {'/'.join(f'{c:g}' for c in CUT_LENGTHS)} s"
                 if variant == "thin"
@@ -239,7 +241,8 @@ def bag_table(runs: dict[str, Run], data: Path) -> list[str]:
             rows.append(
                 f"| {name} | {what} | {r.report.get('profile') or 'none'} | "
                 f"{r.report.get('scans_used')} | "
-                f"{err:.4f} | {base:.4f} | {ratio:.2f} | ≤ {must} | {p95:.3f} | {r.wall:.0f} |"
+                f"{err:.4f} | {base:.4f} | {ratio:.2f} | ≤ {must} | {known:.2f} | {p95:.3f} | "
+                f"{r.wall:.0f} |"
             )
     return rows + [""] + _verdict(misses)
 
@@ -275,12 +278,13 @@ def main() -> None:
         body += [
             "**CARMEN corrected logs** (`../shared/data/carmen/*-corrected.log.gz`): ATE at the "
             "scanner "
-            "against the corrected poses, SE(2)-aligned, scans paired in file order; walls p95: "
-            "95th "
-            "percentile distance of the map's walls to the corrected poses' map (`surveyor map "
-            "--method "
-            f"odometry` of the corrected log), must ≤ {WALLS_MUST} m (no doubled or rotated "
-            "corridors).",
+            "against the corrected poses, SE(2)-aligned, scans paired in file order. Map "
+            "consistency against the corrected poses' map (`surveyor map --method odometry` of "
+            "the corrected log), by `surveyor compare-maps`: known in ref. is the share of the "
+            "map's known area that the reference knows too (a corridor mapped twice or turned "
+            f"lies where the reference knows nothing), must ≥ {KNOWN_MUST}; walls p95 is the "
+            "95th percentile distance of the map's walls to the reference's (information: "
+            "it leaves out what lies outside the reference's known area).",
             "",
             *carmen_table({r.name: r for r in runs}, truths),
             "",
@@ -293,7 +297,8 @@ def main() -> None:
             "error at "
             "the scanner over the relations whose two scans the variant kept, against the "
             "full-rate run "
-            "on the same relations; walls p95 against the full-rate run's map.",
+            "on the same relations; map consistency (known in ref., must ≥ "
+            f"{KNOWN_MUST}, and walls p95) against the full-rate run's map.",
             "",
             *bag_table({r.name: r for r in runs_b}, args.data),
             "",

@@ -45,9 +45,41 @@ def test_the_search_after_a_gap_widens_with_the_travel_and_lasts_its_nodes() -> 
     s = GapSearch(nodes=2, translation_noise=0.1, rotation_noise=0.02)
     assert not s.take()  # no gap yet
     s.gap(20.0)
-    assert s.radius(15.0) == 15.0 + 6.0
+    # 1σ: 0.1 m/m × 20 m, plus the sideways error of a heading drifting 0.02 rad/m: 0.02 × 20² / 2
+    assert np.isclose(s.radius(15.0), 15.0 + 3 * (2.0 + 4.0))
     lin, ang = s.window(7.0, 0.5)
-    assert lin == 13.0 and np.isclose(ang, 0.5 + 1.2)
+    assert np.isclose(lin, 7.0 + 18.0) and np.isclose(ang, 0.5 + 1.2)
     assert s.take() and s.take() and not s.take()
     s.gap(1000.0)
     assert s.window(7.0, 0.5)[1] == np.pi  # never more than all headings
+
+
+def test_the_nodes_after_a_gap_share_every_submap_in_the_radius() -> None:
+    from surveyor.mapping.pose_graph.gap_search import GapSearch
+
+    s = GapSearch(nodes=4, translation_noise=0.1, rotation_noise=0.02)
+    s.gap(30.0)
+    candidates = np.array([7, 3, 9, 1, 4])  # nearest first
+    seen = []
+    for _ in range(3):
+        assert s.take()
+        seen.append(s.pick(candidates, 2).tolist())
+    assert seen == [[7, 3], [9, 1], [4, 7]]  # round and round: all five by the third node
+    assert s.pick(candidates[:2], 2).tolist() == [7, 3]  # fewer than asked: all of them
+
+
+def test_matches_after_a_gap_agree_on_one_motion_of_the_map_frame() -> None:
+    """Nodes far apart after a gap, off by one rigid motion that turns them 0.5 rad: their
+    corrections in their own frames differ by metres, the motion of the map frame does not."""
+    from surveyor.core import se2
+    from surveyor.mapping.pose_graph.graph_elements import Constraint
+    from surveyor.mapping.pose_graph.pose_graph_2d import PoseGraph, PoseGraphOptions
+
+    g = PoseGraph(PoseGraphOptions(loop_closure_min_agreeing=3))
+    motion = np.array([4.0, -2.0, 0.5])
+    for node, est in enumerate(([0.0, 0.0, 0.0], [8.0, 0.0, 0.3], [8.0, 9.0, 1.5])):
+        true = se2.compose(motion, np.array(est))
+        assert np.hypot(*se2.between(np.array(est), true)[:2]) > 1.0 or node == 0
+        c = Constraint(node, node, np.zeros(3), 1.0, 1.0, True, 0.6)
+        g.verify_closure(c, se2.compose(true, se2.inverse(np.array(est))), key=("gap", 1))
+    assert sorted(c.node_id for c in g.constraints) == [0, 1, 2]

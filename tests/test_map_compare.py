@@ -92,6 +92,20 @@ def test_a_known_transform_is_recovered(x: float, y: float, yaw: float) -> None:
     assert r.aligned and r.distance_p95_m <= 2 * RES
 
 
+def test_known_area_of_b_outside_a_is_measured_one_way() -> None:
+    """A map that saw less (half of A cut away) is wholly known to A; one with a corridor A
+    never saw (the grid grown by 2 m of free, walled space) is not."""
+    g = MAP_A.grid
+    half = OccupancyMap(g[:, : g.shape[1] // 2].copy(), MAP_A.resolution, MAP_A.origin)
+    less = compare_maps(MAP_A, half, transform=(0.0, 0.0, 0.0))
+    assert less.b_known_in_a == pytest.approx(1.0) and less.overlap < 0.6
+    extra_cells = int(2.0 / RES)
+    grown = np.pad(g, ((0, 0), (0, extra_cells)), constant_values=0.0)
+    grown[[0, -1], g.shape[1] :] = 1.0
+    more = compare_maps(MAP_A, OccupancyMap(grown, MAP_A.resolution, MAP_A.origin), (0.0, 0.0, 0.0))
+    assert more.b_known_in_a == pytest.approx(g.shape[1] / grown.shape[1], abs=1e-6)
+
+
 def test_ssim_of_a_map_with_itself_is_one() -> None:
     given_t = compare_maps(MAP_A, MAP_A, transform=(0.0, 0.0, 0.0))
     assert given_t.ssim == pytest.approx(1.0, abs=1e-9)

@@ -18,6 +18,9 @@ against A's occupied cells.
 
 Comparison, on A's grid with B resampled into it (nearest cell) under the transform:
 - ``overlap``: cells known in both over cells known in either (intersection over union);
+  ``b_known_in_a``: the share of B's known area that A knows too (B's own cells, so parts of B
+  beyond A's grid count as unknown to A). A corridor B mapped twice or turned lies where A knows
+  nothing; a B that saw less than A (a log with stretches cut out) still scores near 1;
 - SSIM (``skimage.metrics.structural_similarity``, square window of ``ssim_win_size`` cells,
   default 7, uniform weights, ``data_range=1`` on the probabilities): the SSIM map of the two
   grids with every cell outside the overlap read as 0.5 in both. ``ssim`` is its mean over the
@@ -89,6 +92,7 @@ class MapComparison:
     ssim_overlap: float  # mean SSIM over every overlap cell (free space counts as agreement)
     overlap: float  # known in both / known in either (on A's grid)
     overlap_area_m2: float
+    b_known_in_a: float  # B's known area that A knows too / B's known area
     distance_mean_m: float  # both directions pooled
     distance_p95_m: float
     distance_a_to_b_mean_m: float  # A's occupied cells to B's nearest occupied cell
@@ -113,6 +117,7 @@ class MapComparison:
             "aligned": self.aligned,
             "overlap": self.overlap,
             "overlap_area_m2": self.overlap_area_m2,
+            "b_known_in_a": self.b_known_in_a,
             "match_inliers": self.match_inliers,
         }
 
@@ -383,6 +388,12 @@ def compare_maps(
         ssim_overlap=float(np.mean(smap[both])),
         overlap=float(np.count_nonzero(both)) / float(np.count_nonzero(either)),
         overlap_area_m2=float(np.count_nonzero(both)) * a.resolution**2,
+        b_known_in_a=min(
+            1.0,
+            float(np.count_nonzero(both))
+            * a.resolution**2
+            / (float(np.count_nonzero(np.isfinite(b.grid))) * b.resolution**2),
+        ),
         distance_mean_m=m_all,
         distance_p95_m=p_all,
         distance_a_to_b_mean_m=m_ab,

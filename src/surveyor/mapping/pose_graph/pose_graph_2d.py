@@ -15,6 +15,7 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Hashable
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -153,7 +154,7 @@ class PoseGraph:
         self._nodes_since_optimization = 0
         self.odometry_constraints_gated = 0  # in the latest problem built
         self._finished_checked: set[int] = set()
-        self.pending_closures: dict[int, list[tuple[Constraint, F64]]] = {}
+        self.pending_closures: dict[Hashable, list[tuple[Constraint, F64]]] = {}
         fc = options.constraint_builder.fast_correlative
         self._max_window = (fc.linear_search_window, fc.angular_search_window)
         self.distances = GraphDistances(
@@ -233,9 +234,16 @@ class PoseGraph:
             after_gap = self.gap_search.take()
             near = self._near(sub_poses, glob[None, :], after_gap)
             d = np.linalg.norm(sub_poses[near, :2] - glob[:2], axis=1)
-            # After a gap the estimate may sit nearer other submaps than its own: more of them.
-            count = o.max_submaps_per_node * (GAP_SUBMAPS_FACTOR if after_gap else 1)
-            for k in near[np.argsort(d)][:count]:
+            by_distance = near[np.argsort(d)]
+            if after_gap:
+                # The estimate may sit nearer other submaps than its own: the nodes after the
+                # gap share every submap in the widened radius between them.
+                picked = self.gap_search.pick(
+                    by_distance, GAP_SUBMAPS_FACTOR * o.max_submaps_per_node
+                )
+            else:
+                picked = by_distance[: o.max_submaps_per_node]
+            for k in picked:
                 self._try_constraint(finished[k], node_id, after_gap=after_gap)
         # A submap that just finished: search older nodes against it.
         for sid in submap_ids:
@@ -339,26 +347,33 @@ class PoseGraph:
             True,
             m.score,
         )
+        matched = se2.compose(entry.global_pose, m.relative)
+        if after_gap:
+            # Everything after the gap is off by one rigid motion (of the map frame), whichever
+            # submap a node matched: its matches agree on that motion, and only agreeing ones
+            # are kept, however high one scores in a window this wide.
+            motion = se2.compose(matched, se2.inverse(node.global_pose))
+            self.verify_closure(c, motion, key=("gap", self.gap_search.count))
+            return
         if (
             self.options.loop_closure_min_agreeing <= 1
             or m.score >= self.options.loop_closure_sure_score
         ):
             self.constraints.append(c)
             return
-        self.verify_closure(
-            c, se2.between(node.global_pose, se2.compose(entry.global_pose, m.relative))
-        )
+        self.verify_closure(c, se2.between(node.global_pose, matched))
 
-    def verify_closure(self, c: Constraint, correction: F64) -> None:
+    def verify_closure(self, c: Constraint, correction: F64, key: Hashable | None = None) -> None:
         """Accept loop closures only in agreeing groups (ours, like SLAM Toolbox's chains).
 
         ``correction`` is how far the match says the node's estimate is off. A wrong match in a
         look-alike place gives a random correction within the search window; true matches of
-        nearby nodes against the same submap agree on it. Candidates wait until
-        ``loop_closure_min_agreeing`` of them agree within the tolerances.
+        nearby nodes against the same submap (the group ``key``, by default the submap) agree
+        on it. Candidates wait until ``loop_closure_min_agreeing`` of them agree within the
+        tolerances.
         """
         o = self.options
-        pending = self.pending_closures.setdefault(c.submap_id, [])
+        pending = self.pending_closures.setdefault(c.submap_id if key is None else key, [])
         agree = [
             k
             for k, (other, corr) in enumerate(pending)
