@@ -42,23 +42,23 @@ def test_a_short_way_or_a_short_silence_is_not() -> None:
 def test_the_search_after_a_gap_widens_with_the_travel_and_lasts_its_nodes() -> None:
     from surveyor.mapping.pose_graph.gap_search import GapSearch
 
-    s = GapSearch(nodes=2, translation_noise=0.1, rotation_noise=0.02)
+    s = GapSearch(nodes=2, translation_noise=0.1)
     assert not s.take()  # no gap yet
-    s.gap(20.0)
+    s.gap(20.0, rotation_noise=0.02)
     # 1σ: 0.1 m/m × 20 m, plus the sideways error of a heading drifting 0.02 rad/m: 0.02 × 20² / 2
     assert np.isclose(s.radius(15.0), 15.0 + 3 * (2.0 + 4.0))
     lin, ang = s.window(7.0, 0.5)
     assert np.isclose(lin, 7.0 + 18.0) and np.isclose(ang, 0.5 + 1.2)
     assert s.take() and s.take() and not s.take()
-    s.gap(1000.0)
+    s.gap(1000.0, rotation_noise=0.02)
     assert s.window(7.0, 0.5)[1] == np.pi  # never more than all headings
 
 
 def test_the_nodes_after_a_gap_share_every_submap_in_the_radius() -> None:
     from surveyor.mapping.pose_graph.gap_search import GapSearch
 
-    s = GapSearch(nodes=4, translation_noise=0.1, rotation_noise=0.02)
-    s.gap(30.0)
+    s = GapSearch(nodes=4, translation_noise=0.1)
+    s.gap(30.0, rotation_noise=0.02)
     candidates = np.array([7, 3, 9, 1, 4])  # nearest first
     seen = []
     for _ in range(3):
@@ -83,3 +83,24 @@ def test_matches_after_a_gap_agree_on_one_motion_of_the_map_frame() -> None:
         c = Constraint(node, node, np.zeros(3), 1.0, 1.0, True, 0.6)
         g.verify_closure(c, se2.compose(true, se2.inverse(np.array(est))), key=("gap", 1))
     assert sorted(c.node_id for c in g.constraints) == [0, 1, 2]
+
+
+def test_the_heading_noise_across_a_gap_is_the_measured_odometry_drift() -> None:
+    """Odometry measured drifting 2.3°/m (intel's) is trusted across a gap no more than that;
+    one measured drifting less gets the floor; unmeasured drift gets the configured noise."""
+    from surveyor.mapping.pose_graph.pose_graph_2d import PoseGraph, PoseGraphOptions
+    from surveyor.mapping.probability_grid import ProbabilityGrid
+    from surveyor.mapping.submaps import Submap
+
+    o = PoseGraphOptions(optimize_every_n_nodes=0)
+    g = PoseGraph(o)
+    sub = Submap(np.zeros(2), ProbabilityGrid(0.05), index=0)
+    pts = np.random.default_rng(0).uniform(-5, 5, size=(50, 2))
+    drifts = [None, np.radians(-2.3), 0.001, None]
+    for n, drift in enumerate(drifts):
+        g.add_node(10.0 * n, np.array([8.0 * n, 0.0, 0.0]), pts, [sub], None, 30.0 * (n > 0), drift)
+    noise = [node.gap_rotation_noise for node in g.nodes]
+    assert np.allclose(
+        noise, [0.0, np.radians(2.3), o.gap_min_rotation_noise, o.gap_rotation_noise]
+    )
+    assert g.gap_search.rotation_noise == o.gap_rotation_noise  # the last gap's

@@ -65,8 +65,11 @@ def test_the_extrapolator_predicts_with_the_corrected_odometry() -> None:
             return np.array([1.02 * t, 0.0, 0.0])
 
     e = PoseExtrapolator(Buffer(), calibration=OdometryCalibration(ON))  # type: ignore[arg-type]
+    assert e.measured_heading_drift() is None  # nothing compared yet
     for t in range(40):
         e.add_pose(float(t), np.array([float(t), 0.0, 0.0]))
     pred = e.predict(40.0)
     assert abs(pred[0] - 40.0) < 0.01
+    drift = e.measured_heading_drift()
+    assert drift is not None and abs(drift) < 1e-3  # straight driving: no drift
     assert np.allclose(se2.between(e.graph_odometry(39.0), e.graph_odometry(39.0)), 0.0)

@@ -288,7 +288,8 @@ pose_graph:  # global SLAM: nodes and submaps in one pose graph, loop closure, s
   odometry_gate_translation: 0.1  # m: odometry motion off local SLAM's by more is left out
   odometry_gate_rotation: 0.08726646259971647  # rad (5°): odometry turn off local SLAM's by more is left out
   gap_translation_noise: 0.1  # m per metre predicted: 1σ of the edge across a gap in the log (nodes on its two sides)
-  gap_rotation_noise: 0.02  # rad per metre predicted: the same for the turn across a gap
+  gap_rotation_noise: 0.02  # rad per metre predicted: the same for the turn across a gap, when odometry's heading drift was not measured
+  gap_min_rotation_noise: 0.005  # rad per metre: the least for it when measured (odometry's measured drift, the calibration's)
   gap_search_nodes: 30  # nodes after a gap searched against the finished submaps in a radius and window widened by 3x the gap's error
   huber_scale: 10.0  # Huber loss scale of loop-closure constraints (in √information-weighted residual units)
   loop_closure_filter:  # adaptive voxel filter thinning each node's points for loop closure

@@ -215,6 +215,9 @@ class LocalResult:
     # The first scan after a gap in the log (see gap_seconds): metres estimated travelled
     # across it, the longer of the predicted motion and the robot's mean speed over the gap.
     gap_travel: float = 0.0
+    # With it, odometry's heading drift (rad/m) as measured against matching by the online
+    # calibration, when that has measured it: what the heading across the gap may be off by.
+    gap_heading_drift: float | None = None
 
 
 class LocalTrajectoryBuilder:
@@ -282,16 +285,18 @@ class LocalTrajectoryBuilder:
         gap = self.gap_detector.travel_across(
             data.stamp, predicted, blind, self._odometry_silence(data.stamp)
         )
+        drift = None
         if gap > 0:
             self.gaps += 1
             self.submaps.restart()
+            drift = self.extrapolator.measured_heading_drift()
         submap = self.submaps.matching_submap
         if submap is not None and submap.num_range_data > 0:
             pose, score = self._match(data.stamp, submap.grid, points, predicted, blind)
         self._record_pose(data.stamp, pose, blind)
         self.num_scans += 1
         inserted = self._insert(data, pose, parts)
-        return LocalResult(data.stamp, pose, points, data, inserted, score, gap)
+        return LocalResult(data.stamp, pose, points, data, inserted, score, gap, drift)
 
     def _filter(self, hits: F64) -> F64:
         """The returns matching uses: voxel filter, then the adaptive voxel filter."""

@@ -89,6 +89,7 @@ class MapBuilder(LocalSlamStream):
                 res.inserted_into,
                 odom,
                 res.gap_travel,
+                res.gap_heading_drift,
             )
             self.node_scans.append(res.range_data)
         self.scan_last_node.append(len(self.graph.nodes) - 1)

@@ -65,6 +65,13 @@ class PoseExtrapolator:
         step = se2.between(start, end)
         return step if self.calibration is None else self.calibration.correct(step)
 
+    def measured_heading_drift(self) -> float | None:
+        """Odometry's heading drift (rad/m) as the calibration measured it; None before it
+        has (no calibration, or not enough motion compared yet)."""
+        if self.calibration is None or not self.calibration.active:
+            return None
+        return self.calibration.parameters()[2]
+
     def graph_odometry(self, t: float) -> F64 | None:
         """The odometry pose for a graph node at ``t``: corrected by the calibration when that
         is on and ``t`` is the last pose's stamp, else as odometry reports it."""

@@ -24,15 +24,17 @@ GAP_SUBMAPS_FACTOR = 4  # times max_submaps_per_node searched per node after a g
 class GapSearch:
     nodes: int  # nodes after a gap searched this way
     translation_noise: float  # m per metre predicted (pose_graph.gap_translation_noise)
-    rotation_noise: float  # rad per metre predicted (pose_graph.gap_rotation_noise)
+    rotation_noise: float = 0.0  # rad per metre predicted across the last gap
     left: int = 0  # nodes still to search after the last gap
     distance: float = 0.0  # m predicted across the last gap
     searches: int = 0  # searches made this way
     count: int = 0  # gaps so far: the agreement group of the matches after the last one
     taken: int = 0  # nodes searched since the last gap
 
-    def gap(self, distance: float) -> None:
-        """A node after a gap across which ``distance`` m were predicted."""
+    def gap(self, distance: float, rotation_noise: float) -> None:
+        """A node after a gap across which ``distance`` m were predicted, the heading with a
+        1σ error of ``rotation_noise`` rad per metre."""
+        self.rotation_noise = rotation_noise
         self.left = self.nodes
         self.distance = max(distance, 1.0)
         self.count += 1

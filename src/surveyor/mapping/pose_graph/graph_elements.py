@@ -23,6 +23,8 @@ class Node:
     # First node after a gap in the log: the metres estimated travelled across it (0: no gap).
     # Its tie to the node before is weak, in proportion.
     gap_travel: float = 0.0
+    # And the 1σ heading error per metre of the prediction across that gap (rad/m).
+    gap_rotation_noise: float = 0.0
 
 
 @dataclass(slots=True)

@@ -87,7 +87,11 @@ class PoseGraphOptions(BaseModel):
     # Across a gap in the log (local_slam.gap_seconds) the edge between the nodes on its two
     # sides is the prediction alone: 1σ of this many m and rad per metre predicted.
     gap_translation_noise: float = Field(0.1, gt=0.0)
+    # The heading's 1σ per metre: odometry's heading drift as the online calibration measured
+    # it (the drift it corrects varies as much), at least gap_min_rotation_noise; this when
+    # the drift was not measured.
     gap_rotation_noise: float = Field(0.02, gt=0.0)
+    gap_min_rotation_noise: float = Field(0.005, gt=0.0)
     # Nodes after a gap searched against the finished submaps in a radius and window widened
     # by three times the gap's error (pose_graph.gap_search), every one (no sampling).
     gap_search_nodes: int = Field(30, ge=0)
@@ -160,9 +164,7 @@ class PoseGraph:
         self.distances = GraphDistances(
             saturation_distance(options.search_window, *self._max_window)
         )
-        self.gap_search = GapSearch(
-            options.gap_search_nodes, options.gap_translation_noise, options.gap_rotation_noise
-        )
+        self.gap_search = GapSearch(options.gap_search_nodes, options.gap_translation_noise)
         self._ties: list[tuple[int, int]] = []  # (node, submap) loop closures already optimized
 
     # --- frames -----------------------------------------------------------------------------
@@ -192,6 +194,7 @@ class PoseGraph:
         inserted_into: list[Submap],
         odom: F64 | None,
         gap_travel: float = 0.0,
+        gap_heading_drift: float | None = None,
     ) -> int:
         o = self.options
         glob = se2.compose(self.local_to_global(), local_pose)
@@ -200,8 +203,14 @@ class PoseGraph:
         prev = self.nodes[-1].local_pose if self.nodes else local_pose
         step = float(np.hypot(*(local_pose[:2] - prev[:2])))
         self.distances.add_node(step)
+        gap_noise = 0.0
         if gap_travel > 0:
-            self.gap_search.gap(max(step, gap_travel))
+            gap_noise = (
+                o.gap_rotation_noise
+                if gap_heading_drift is None
+                else max(o.gap_min_rotation_noise, abs(gap_heading_drift))
+            )
+            self.gap_search.gap(max(step, gap_travel), gap_noise)
         self.nodes.append(
             Node(
                 stamp,
@@ -210,6 +219,7 @@ class PoseGraph:
                 adaptive_voxel_filter(points, o.loop_closure_filter),
                 odom,
                 gap_travel,
+                gap_noise,
             )
         )
         for sid in submap_ids:

@@ -68,7 +68,8 @@ def build_problem(
         parts_j.append(seq + 1)
         parts_z.append(se2.between(local[:-1], local[1:]))
         travel = np.array([n.gap_travel for n in nodes[1:]])  # > 0: the node follows a gap
-        tw_local, rw_local = _local_weights(travel, parts_z[1], o)
+        turn_noise = np.array([n.gap_rotation_noise or o.gap_rotation_noise for n in nodes[1:]])
+        tw_local, rw_local = _local_weights(travel, turn_noise, parts_z[1], o)
         parts_tw.append(tw_local)
         parts_rw.append(rw_local)
         parts_h.append(np.zeros(m))
@@ -107,11 +108,12 @@ def build_problem(
 
 
 def _local_weights(
-    travel: np.ndarray, motion: np.ndarray, o: ProblemWeights
+    travel: np.ndarray, turn_noise: np.ndarray, motion: np.ndarray, o: ProblemWeights
 ) -> tuple[np.ndarray, np.ndarray]:
     """√information of the local-SLAM edges between consecutive nodes: the configured weights,
     except into a node after a gap, whose edge is only the prediction across the gap: its
-    1σ grows with the distance travelled across it (gap_*_noise per metre, at least one)."""
+    1σ grows with the distance travelled across it (gap_translation_noise and the node's
+    ``turn_noise`` per metre, at least one)."""
     m = len(travel)
     tw = np.full(m, o.local_slam_pose_translation_weight)
     rw = np.full(m, o.local_slam_pose_rotation_weight)
@@ -119,5 +121,5 @@ def _local_weights(
     if len(gap):
         dist = np.maximum(np.maximum(np.hypot(motion[gap, 0], motion[gap, 1]), travel[gap]), 1.0)
         tw[gap] = 1.0 / (o.gap_translation_noise * dist)
-        rw[gap] = 1.0 / (o.gap_rotation_noise * dist)
+        rw[gap] = 1.0 / (turn_noise[gap] * dist)
     return tw, rw
