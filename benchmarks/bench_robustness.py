@@ -8,7 +8,10 @@ the ones it was tuned on, each scored against a truth.
 - the aces corrected log with every stamp written as 0 — it must map in file order;
 - the three Freiburg benchmark bags thinned to 1.2 Hz with three stretches cut out (30, 90 and
   200 s), and with the laser moved 0.2 m ahead of base_link — truth: their relations at the
-  scanner, as a ratio to the full-rate run on the same relations.
+  scanner, as a ratio to the full-rate run on the same relations;
+- simulated runs with known ground truth (``robustness_sim``): 270°, 240° and 180° scanners, a
+  low beam count, a short range in an open yard, laser only — written to their own section,
+  ``## Robustness suite, simulated cases (bench-robustness)``, so ``--only sim`` keeps the rest.
 
 Every map is also compared with a reference map (the corrected poses' map for CARMEN logs, the
 full-rate run's map for the bags) by ``surveyor compare-maps``: a doubled or rotated corridor
@@ -29,6 +32,8 @@ from pathlib import Path
 import numpy as np
 from bench_cli import load_average, run_surveyor
 from results_file import write_section
+from robustness_sim import SECTION as SIM_SECTION
+from robustness_sim import sim_body, sim_specs
 
 from surveyor.eval.ate import ate_in_order
 from surveyor.eval.choices import Alignment
@@ -253,10 +258,10 @@ def _verdict(misses: list[str]) -> list[str]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=Path("../shared/data"))
-    ap.add_argument("--only", choices=("carmen", "bags"), default=None)
+    ap.add_argument("--only", choices=("carmen", "bags", "sim"), default=None)
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
-    if not (args.data / "carmen").is_dir():
+    if args.only != "sim" and not (args.data / "carmen").is_dir():
         sys.exit(f"no real data under {args.data}")
     load0 = load_average()
     body: list[str] = [
@@ -298,9 +303,19 @@ def main() -> None:
             *bag_table({r.name: r for r in runs_b}, args.data),
             "",
         ]
-    text = "\n".join(body).replace("LOAD_END", load_average())
-    write_section(SECTION, text)
-    print(text)
+    if args.only != "sim":
+        text = "\n".join(body).replace("LOAD_END", load_average())
+        write_section(SECTION, text)
+        print(text)
+    if args.only in (None, "sim"):
+        sim_load0 = load_average()
+        runs_s = [Run(*spec) for spec in sim_specs(OUT)]
+        run_all(runs_s, args.workers)
+        logs = {r.name: r.log for r in runs_s}
+        loads = (sim_load0, load_average())
+        sim_text = "\n".join(sim_body({r.name: r for r in runs_s}, logs, args.workers, loads))
+        write_section(SIM_SECTION, sim_text)
+        print(sim_text)
 
 
 if __name__ == "__main__":
