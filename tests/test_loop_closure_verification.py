@@ -20,7 +20,7 @@ def test_agreeing_matches_are_accepted_together_and_outliers_wait() -> None:
     assert g.constraints == []
     g.verify_closure(_c(4), np.array([0.48, 0.05, 0.015]))
     assert sorted(c.node_id for c in g.constraints) == [1, 3, 4]
-    assert [c.node_id for c, _ in g.pending_closures[0]] == [2]
+    assert [c.node_id for c, _ in g.agreement.pending[0]] == [2]
 
 
 def test_agreement_is_per_submap() -> None:

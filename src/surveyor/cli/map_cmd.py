@@ -57,6 +57,15 @@ MethodOpt = Annotated[
         "odometry: the odometry poses, scans inserted at them (a baseline).",
     ),
 ]
+SplitOpt = Annotated[
+    int,
+    typer.Option(
+        metavar="N",
+        min=1,
+        help="Cut the log into N trajectories of equal duration, mapped into one map: no "
+        "odometry across the cuts, start poses unknown (= --set input.split=N).",
+    ),
+]
 QuietOpt = Annotated[bool, typer.Option("--quiet", help="No progress bar.")]
 NoMcapOpt = Annotated[bool, typer.Option("--no-mcap", help="Do not write run.mcap.")]
 PlainMapOpt = Annotated[
@@ -77,6 +86,7 @@ def register(app: typer.Typer) -> None:
         no_odometry: NoOdometryOpt = False,
         no_imu: NoImuOpt = False,
         method: MethodOpt = "graph",
+        split: SplitOpt = 1,
         quiet: QuietOpt = False,
         no_mcap: NoMcapOpt = False,
         plain_map: PlainMapOpt = False,
@@ -93,6 +103,8 @@ def register(app: typer.Typer) -> None:
                 overrides.append("input.use_odometry=false")
             if no_imu:
                 overrides += ["input.fuse_imu=false", "local_slam.use_imu_gravity_alignment=false"]
+            if split > 1:
+                overrides.append(f"input.split={split}")
             if no_mcap:
                 overrides.append("output.write_mcap=false")
             if plain_map:

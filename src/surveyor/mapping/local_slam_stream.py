@@ -96,6 +96,9 @@ class LocalSlamStream:
             else:
                 buffer.time_offset = float(c.odometry_time_offset)
         self.progress = progress
+        # Stamps at which a new trajectory starts (start_trajectory), oldest first.
+        self.trajectory_starts: list[float] = []
+        self._past_locals: list[LocalTrajectoryBuilder] = []  # of the trajectories before
         self.skipped: Counter[str] = Counter()
         self._waiting = ScanQueue(c.odometry_wait_seconds)
         self._first_stamp: float | None = None
@@ -159,9 +162,37 @@ class LocalSlamStream:
 
     # --- local SLAM -----------------------------------------------------------------------
 
+    def start_trajectory(self) -> None:
+        """A new trajectory from the next scan on: local SLAM starts afresh — new submaps, the
+        pose at its local frame's origin, no motion or odometry carried over — as for a robot
+        put down somewhere unknown; the pose graph links it in by a search everywhere. What
+        local SLAM learnt of the robot (odometry calibration, matchers) is kept."""
+        for res in self.local.flush():
+            self._record(res)
+        old = self.local
+        old.submaps.restart()  # its submaps are finished: the new trajectory searches them
+        self._past_locals.append(old)
+        buffer = self.odometry.buffer if self.odometry is not None else None
+        extrapolator = PoseExtrapolator(buffer, calibration=old.extrapolator.calibration)
+        self.local = LocalTrajectoryBuilder(
+            self.config.local_slam,
+            extrapolator,
+            gravity=self.gravity,
+            matchers=old.matchers,
+            imu_rotation=self.gyro,
+        )
+        self.on_trajectory_start()
+
+    def on_trajectory_start(self) -> None:
+        """A new trajectory starts with the next scan (the subclass's)."""
+
     def _match(self, scan: LaserScan) -> None:
         if self._first_stamp is None:
             self._first_stamp = scan.stamp
+        if self.trajectory_starts and scan.stamp >= self.trajectory_starts[0]:
+            while self.trajectory_starts and scan.stamp >= self.trajectory_starts[0]:
+                self.trajectory_starts.pop(0)
+            self.start_trajectory()
         data, mount = self.scans.range_data(scan)
         self.scan_mounts.append(mount)
         for res in self.local.add_scan(data):
@@ -216,6 +247,7 @@ class LocalSlamStream:
     def input_stats(self) -> dict[str, object]:
         """Counts of the input side and of local SLAM, for the report."""
         local = self.local
+        every = [*self._past_locals, local]
         buffer = self.odometry.buffer if self.odometry is not None else None
         adopted = self.lag_tracker.adopted if self.lag_tracker is not None else None
         stamps = self.scan_stamps
@@ -230,12 +262,12 @@ class LocalSlamStream:
             ),
             "odometry_time_offset": buffer.time_offset if buffer is not None else None,
             "odometry_lag_confidence": adopted.confidence if adopted is not None else None,
-            "hypotheses_chosen": dict(local.hypotheses_chosen),
-            "prior_overruled": local.prior_overruled,
-            "scans_without_odometry": local.scans_without_odometry,
+            "hypotheses_chosen": dict(sum((b.hypotheses_chosen for b in every), Counter())),
+            "prior_overruled": sum(b.prior_overruled for b in every),
+            "scans_without_odometry": sum(b.scans_without_odometry for b in every),
             "prediction": self.prediction_source(),
-            "late_scans": local.late_scans,
-            "gaps": local.gaps,
+            "late_scans": sum(b.late_scans for b in every),
+            "gaps": sum(b.gaps for b in every),
             "odometry_calibration": (
                 None if (cal := local.extrapolator.calibration) is None else cal.summary()
             ),

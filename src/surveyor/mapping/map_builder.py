@@ -74,6 +74,10 @@ class MapBuilder(LocalSlamStream):
         self.scan_last_node: list[int] = []  # newest node at or before each scan, -1 if none
         self.scan_hits: list[F64] = []  # every scan's returns, for the refinement
         self.node_scans: list[RangeData] = []
+        self._trajectory_start = False  # the next node starts a new trajectory
+
+    def on_trajectory_start(self) -> None:
+        self._trajectory_start = True
 
     def on_local_result(self, res: LocalResult) -> None:
         if self.config.refinement.enabled:
@@ -90,7 +94,9 @@ class MapBuilder(LocalSlamStream):
                 odom,
                 res.gap_travel,
                 res.gap_heading_drift,
+                self._trajectory_start,
             )
+            self._trajectory_start = False
             self.node_scans.append(res.range_data)
         self.scan_last_node.append(len(self.graph.nodes) - 1)
 
@@ -215,9 +221,33 @@ class MapBuilder(LocalSlamStream):
                 "final_optimization_seconds": self.final_seconds,
                 "refinement": _refinement_stats(self.refinement),
                 "odometry_constraints_gated": g.odometry_constraints_gated,
+                "trajectories": _trajectory_stats(g),
             }
         )
         return out
+
+
+def _trajectory_stats(g: PoseGraph) -> list[dict[str, object]]:
+    """Each trajectory: its nodes and, after the first, where it started and when agreeing
+    matches linked it into the map (None: never; its part of the map then floats)."""
+    counts = Counter(n.trajectory for n in g.nodes)
+    out: list[dict[str, object]] = [{"trajectory": 0, "nodes": counts[0]}]
+    for link in g.links:
+        linked = link.linked_node is not None
+        out.append(
+            {
+                "trajectory": link.trajectory,
+                "nodes": counts[link.trajectory],
+                "start_stamp": link.start_stamp,
+                "linked": linked,
+                "linked_at_node": link.linked_node - link.first_node if linked else None,
+                "linked_after_s": (
+                    link.linked_stamp - link.start_stamp if link.linked_stamp is not None else None
+                ),
+                "searches": link.searches if linked else None,
+            }
+        )
+    return out
 
 
 def _refinement_stats(r: RefinementResult | None) -> dict[str, object] | None:

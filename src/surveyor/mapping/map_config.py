@@ -52,6 +52,10 @@ class MapInputOptions(BaseModel):
     # (mapping.imu_rotation) and the last matched scans give the translation.
     fuse_imu: bool = True
     fusion: FusionConfig = Field(default_factory=FusionConfig)
+    # Cut the log into this many trajectories of equal duration (seed 000, Table 5): local
+    # SLAM starts afresh at each cut, no odometry across it, the start pose unknown; the pose
+    # graph links each part in by a search in every finished submap. 1: one trajectory.
+    split: int = Field(1, ge=1)
 
 
 class RangeOptions(BaseModel):

@@ -16,6 +16,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from surveyor.core.errors import InputError
 from surveyor.core.messages import Imu, LaserScan, Message, Odometry, TransformStamped, WheelState
 from surveyor.core.trajectory import Trajectory
@@ -181,6 +183,7 @@ def _map_graph(
             on_phase,
         )
         timeline.builder = builder
+        builder.trajectory_starts = trajectory_cuts(scan_stamps, cfg.input.split)
         messages = src.stream(cfg.sensors, topics.streamed())
         window = time_window(messages, cfg.input.start, cfg.input.end)
         kept = ScanKeeper(topics.scan, cfg.output.write_mcap)  # the scans, for run.mcap
@@ -227,6 +230,16 @@ def _map_graph(
     )
     products.report(report)
     return MappingResult(result.trajectory, report, warnings, choice)
+
+
+def trajectory_cuts(scan_stamps: Any, parts: int) -> list[float]:
+    """Stamps at which the log is cut into ``parts`` trajectories of equal duration."""
+    t = np.asarray(scan_stamps, dtype=np.float64)
+    t = t[np.isfinite(t)]
+    if parts <= 1 or len(t) < 2:
+        return []
+    t0, t1 = float(t.min()), float(t.max())
+    return [t0 + (t1 - t0) * k / parts for k in range(1, parts)]
 
 
 def _on_scan(timeline: RunTimeline, progress: Progress | None, total: int) -> ScanProgress:

@@ -12,7 +12,7 @@ _EXPORTS = {
     "Node": "graph_elements",
     "SubmapEntry": "graph_elements",
     "PoseGraph": "pose_graph_2d",
-    "PoseGraphOptions": "pose_graph_2d",
+    "PoseGraphOptions": "pose_graph_options",
     "build_problem": "problem_builder",
     "GraphDistances": "search_distance",
     "SearchWindowOptions": "search_distance",

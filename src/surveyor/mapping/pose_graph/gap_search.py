@@ -18,6 +18,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 GAP_SUBMAPS_FACTOR = 4  # times max_submaps_per_node searched per node after a gap
+# A new trajectory's start, relative to the graph, is unknown: searched as if after a gap this
+# long (m), i.e. in every finished submap and at any heading, and tied to the node before it by
+# an edge of next to no weight.
+UNKNOWN_TRAVEL = 1e4
 
 
 @dataclass

@@ -25,6 +25,7 @@ class Node:
     gap_travel: float = 0.0
     # And the 1σ heading error per metre of the prediction across that gap (rad/m).
     gap_rotation_noise: float = 0.0
+    trajectory: int = 0  # which trajectory of the graph (0: the first)
 
 
 @dataclass(slots=True)
@@ -43,3 +44,16 @@ class Constraint:
     rotation_weight: float
     loop_closure: bool
     score: float = float("nan")
+
+
+@dataclass(slots=True)
+class TrajectoryLink:
+    """A trajectory after the first: started with its pose relative to the graph unknown, and
+    linked in by agreeing matches of its first nodes against the finished submaps."""
+
+    trajectory: int
+    first_node: int
+    start_stamp: float
+    linked_node: int | None = None  # the node whose match completed the agreeing group
+    linked_stamp: float | None = None
+    searches: int = 0  # wide searches until then (while unlinked: the count at the start)

@@ -21,20 +21,24 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field
 
 from surveyor.core import se2
 from surveyor.core.arrays import F64
+from surveyor.mapping.pose_graph.closure_agreement import ClosureAgreement
 from surveyor.mapping.pose_graph.constraint_builder import (
     ConstraintBuilder,
-    ConstraintBuilderOptions,
 )
-from surveyor.mapping.pose_graph.gap_search import GAP_SUBMAPS_FACTOR, GapSearch
-from surveyor.mapping.pose_graph.graph_elements import Constraint, Node, SubmapEntry
+from surveyor.mapping.pose_graph.gap_search import GAP_SUBMAPS_FACTOR, UNKNOWN_TRAVEL, GapSearch
+from surveyor.mapping.pose_graph.graph_elements import (
+    Constraint,
+    Node,
+    SubmapEntry,
+    TrajectoryLink,
+)
+from surveyor.mapping.pose_graph.pose_graph_options import PoseGraphOptions
 from surveyor.mapping.pose_graph.problem_builder import build_problem
 from surveyor.mapping.pose_graph.search_distance import (
     GraphDistances,
-    SearchWindowOptions,
     saturation_distance,
     window_for,
 )
@@ -45,74 +49,7 @@ from surveyor.mapping.pose_graph.spa_solver import (
     solve,
 )
 from surveyor.mapping.submaps import Submap
-from surveyor.sensors.point_filters import AdaptiveVoxelFilterOptions, adaptive_voxel_filter
-
-
-class PoseGraphOptions(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    optimize_every_n_nodes: int = 90
-    # A periodic solve covers the whole graph, so at a fixed interval its cost per node grows
-    # with the graph (hours of driving: it dominates). The interval grows with the graph instead,
-    # to at least this fraction of its nodes, which keeps the amortised cost per node flat (ours;
-    # Cartographer solves at a fixed interval). 0 = always every optimize_every_n_nodes.
-    optimize_every_fraction: float = Field(0.05, ge=0.0, lt=1.0)
-    # Candidate selection (ours; Cartographer tries every submap in range through its sampler,
-    # which in a building-sized map is most submaps for every node): the nearest few submaps
-    # per new node, and an evenly spread subset of old nodes per newly finished submap.
-    max_submaps_per_node: int = 3
-    max_old_nodes_per_submap: int = 60
-    # Loop-closure verification: matches are kept only when this many candidates against the
-    # same submap agree on the correction (1 = accept every match above min_score), unless the
-    # score alone is at least loop_closure_sure_score.
-    loop_closure_min_agreeing: int = 3
-    loop_closure_agreement_translation: float = 0.3
-    loop_closure_agreement_rotation: float = float(np.radians(3.0))
-    loop_closure_sure_score: float = 0.8
-    constraint_builder: ConstraintBuilderOptions = Field(default_factory=ConstraintBuilderOptions)
-    # Search windows sized by how far node and submap are apart in the graph (ours).
-    search_window: SearchWindowOptions = Field(default_factory=SearchWindowOptions)
-    matcher_translation_weight: float = 5e2
-    matcher_rotation_weight: float = 1.6e3
-    local_slam_pose_translation_weight: float = 1e5
-    local_slam_pose_rotation_weight: float = 1e5
-    odometry_translation_weight: float = 1e5
-    # Wheel-odometry heading is the weaker half (wheel slip, reversing): weighted 1e3, well
-    # below Cartographer's 1e5, so local SLAM's heading wins where the two disagree.
-    odometry_rotation_weight: float = 1e3
-    # An odometry constraint whose motion disagrees with local SLAM's by more than this is left
-    # out: at 1e5 weight one wrong odometry step (slip, a sign error when reversing) bends the
-    # whole map, while small consistent drift still passes and is what odometry is good for.
-    odometry_gate_translation: float = 0.1
-    odometry_gate_rotation: float = float(np.radians(5.0))
-    # Across a gap in the log (local_slam.gap_seconds) the edge between the nodes on its two
-    # sides is the prediction alone: 1σ of this many m and rad per metre predicted.
-    gap_translation_noise: float = Field(0.1, gt=0.0)
-    # The heading's 1σ per metre: odometry's heading drift as the online calibration measured
-    # it (the drift it corrects varies as much), at least gap_min_rotation_noise; this when
-    # the drift was not measured.
-    gap_rotation_noise: float = Field(0.02, gt=0.0)
-    gap_min_rotation_noise: float = Field(0.005, gt=0.0)
-    # Nodes after a gap searched against the finished submaps in a radius and window widened
-    # by three times the gap's error (pose_graph.gap_search), every one (no sampling).
-    gap_search_nodes: int = Field(30, ge=0)
-    huber_scale: float = 1e1
-    loop_closure_filter: AdaptiveVoxelFilterOptions = Field(
-        default_factory=lambda: AdaptiveVoxelFilterOptions(
-            max_length=0.9, min_num_points=100, max_range=50.0
-        )
-    )
-    # Periodic solves start from the previous optimum and are followed by more of them, so a few
-    # LM steps suffice (``final_solver`` gets many more).
-    solver: SolverOptions = Field(default_factory=lambda: SolverOptions(max_iterations=4))
-    final_solver: SolverOptions = Field(default_factory=lambda: SolverOptions(max_iterations=200))
-    # Periodic solves run in a worker thread while mapping goes on (the solver's numba kernels
-    # and SuperLU release the GIL). The result is applied once this many more nodes have been
-    # added, waiting for the solve if needed: at a fixed node count, never whenever the thread
-    # happens to finish, so runs stay reproducible. 0 = apply at once (same as foreground).
-    # Off by default: it can only pay with a core to spare, and has not on the shared 2-core
-    # benchmark machine (the worker waits for CPU, then mapping waits for the worker).
-    background_optimization: bool = False
-    background_apply_after_nodes: int = Field(30, ge=0)
+from surveyor.sensors.point_filters import adaptive_voxel_filter
 
 
 @dataclass(slots=True)
@@ -158,7 +95,11 @@ class PoseGraph:
         self._nodes_since_optimization = 0
         self.odometry_constraints_gated = 0  # in the latest problem built
         self._finished_checked: set[int] = set()
-        self.pending_closures: dict[Hashable, list[tuple[Constraint, F64]]] = {}
+        self.agreement = ClosureAgreement(
+            options.loop_closure_min_agreeing,
+            options.loop_closure_agreement_translation,
+            options.loop_closure_agreement_rotation,
+        )
         fc = options.constraint_builder.fast_correlative
         self._max_window = (fc.linear_search_window, fc.angular_search_window)
         self.distances = GraphDistances(
@@ -166,6 +107,9 @@ class PoseGraph:
         )
         self.gap_search = GapSearch(options.gap_search_nodes, options.gap_translation_noise)
         self._ties: list[tuple[int, int]] = []  # (node, submap) loop closures already optimized
+        # Trajectories after the first: where each started and when it was linked in.
+        self.links: list[TrajectoryLink] = []
+        self._linked_now = False
 
     # --- frames -----------------------------------------------------------------------------
     def local_to_global(self) -> F64:
@@ -195,7 +139,10 @@ class PoseGraph:
         odom: F64 | None,
         gap_travel: float = 0.0,
         gap_heading_drift: float | None = None,
+        trajectory_start: bool = False,
     ) -> int:
+        """A node of the current trajectory; ``trajectory_start``: the first of a new one,
+        whose pose relative to the graph is unknown (searched for everywhere, any heading)."""
         o = self.options
         glob = se2.compose(self.local_to_global(), local_pose)
         node_id = len(self.nodes)
@@ -203,58 +150,25 @@ class PoseGraph:
         prev = self.nodes[-1].local_pose if self.nodes else local_pose
         step = float(np.hypot(*(local_pose[:2] - prev[:2])))
         self.distances.add_node(step)
-        gap_noise = 0.0
-        if gap_travel > 0:
-            gap_noise = (
-                o.gap_rotation_noise
-                if gap_heading_drift is None
-                else max(o.gap_min_rotation_noise, abs(gap_heading_drift))
+        if trajectory_start and self.nodes:
+            self.links.append(
+                TrajectoryLink(
+                    len(self.links) + 1, node_id, stamp, searches=self.gap_search.searches
+                )
             )
-            self.gap_search.gap(max(step, gap_travel), gap_noise)
-        self.nodes.append(
-            Node(
-                stamp,
-                local_pose.copy(),
-                glob,
-                adaptive_voxel_filter(points, o.loop_closure_filter),
-                odom,
-                gap_travel,
-                gap_noise,
-            )
-        )
+            gap_travel, gap_heading_drift = UNKNOWN_TRAVEL, None
+        gap_noise = self._gap_noise(max(step, gap_travel), gap_heading_drift) if gap_travel else 0.0
+        points = adaptive_voxel_filter(points, o.loop_closure_filter)
+        trajectory = len(self.links)
+        node = Node(stamp, local_pose.copy(), glob, points, odom, gap_travel, gap_noise, trajectory)
+        self.nodes.append(node)
         for sid in submap_ids:
             entry = self.submaps[sid]
             entry.node_ids.append(node_id)
             rel = se2.between(entry.submap.local_pose, local_pose)
-            self.constraints.append(
-                Constraint(
-                    sid,
-                    node_id,
-                    rel,
-                    o.matcher_translation_weight,
-                    o.matcher_rotation_weight,
-                    False,
-                )
-            )
-        own = set(submap_ids)
-        # Loop closure: the new node against every finished submap it is not part of.
-        finished = [k for k, e in enumerate(self.submaps) if e.submap.finished and k not in own]
-        if finished:
-            sub_poses = np.array([self.submaps[k].global_pose for k in finished])
-            after_gap = self.gap_search.take()
-            near = self._near(sub_poses, glob[None, :], after_gap)
-            d = np.linalg.norm(sub_poses[near, :2] - glob[:2], axis=1)
-            by_distance = near[np.argsort(d)]
-            if after_gap:
-                # The estimate may sit nearer other submaps than its own: the nodes after the
-                # gap share every submap in the widened radius between them.
-                picked = self.gap_search.pick(
-                    by_distance, GAP_SUBMAPS_FACTOR * o.max_submaps_per_node
-                )
-            else:
-                picked = by_distance[: o.max_submaps_per_node]
-            for k in picked:
-                self._try_constraint(finished[k], node_id, after_gap=after_gap)
+            w = (o.matcher_translation_weight, o.matcher_rotation_weight)
+            self.constraints.append(Constraint(sid, node_id, rel, *w, False))
+        self._search_new_node(node_id, glob, set(submap_ids))
         # A submap that just finished: search older nodes against it.
         for sid in submap_ids:
             if self.submaps[sid].submap.finished:
@@ -262,12 +176,46 @@ class PoseGraph:
         self._nodes_since_optimization += 1
         if self._background is not None and len(self.nodes) >= self._background.apply_at:
             self.settle()
+        if self._linked_now:  # a part put in place: solve, so the nodes after it follow
+            self._linked_now = False
+            self.optimize()
         if o.optimize_every_n_nodes > 0 and self._nodes_since_optimization >= self.solve_interval():
             if o.background_optimization:
                 self._start_background_solve()
             else:
                 self.optimize()
         return node_id
+
+    def _gap_noise(self, distance: float, heading_drift: float | None) -> float:
+        """The heading's 1σ per metre across a gap (see the options), and the search after it."""
+        o = self.options
+        noise = (
+            o.gap_rotation_noise
+            if heading_drift is None
+            else max(o.gap_min_rotation_noise, abs(heading_drift))
+        )
+        self.gap_search.gap(distance, noise)
+        return noise
+
+    def _search_new_node(self, node_id: int, glob: F64, own: set[int]) -> None:
+        """Loop closure: the new node against the finished submaps it is not part of."""
+        o = self.options
+        finished = [k for k, e in enumerate(self.submaps) if e.submap.finished and k not in own]
+        if not finished:
+            return
+        sub_poses = np.array([self.submaps[k].global_pose for k in finished])
+        after_gap = self.gap_search.take()
+        near = self._near(sub_poses, glob[None, :], after_gap)
+        d = np.linalg.norm(sub_poses[near, :2] - glob[:2], axis=1)
+        by_distance = near[np.argsort(d)]
+        if after_gap:
+            # The estimate may sit nearer other submaps than its own: the nodes after the
+            # gap share every submap in the widened radius between them.
+            picked = self.gap_search.pick(by_distance, GAP_SUBMAPS_FACTOR * o.max_submaps_per_node)
+        else:
+            picked = by_distance[: o.max_submaps_per_node]
+        for k in picked:
+            self._try_constraint(finished[k], node_id, after_gap=after_gap)
 
     def solve_interval(self) -> int:
         """Nodes between periodic solves now: the fixed interval, or the graph's fraction."""
@@ -363,7 +311,8 @@ class PoseGraph:
             # submap a node matched: its matches agree on that motion, and only agreeing ones
             # are kept, however high one scores in a window this wide.
             motion = se2.compose(matched, se2.inverse(node.global_pose))
-            self.verify_closure(c, motion, key=("gap", self.gap_search.count))
+            if self.verify_closure(c, motion, key=("gap", self.gap_search.count)):
+                self._part_linked(nid)
             return
         if (
             self.options.loop_closure_min_agreeing <= 1
@@ -373,29 +322,27 @@ class PoseGraph:
             return
         self.verify_closure(c, se2.between(node.global_pose, matched))
 
-    def verify_closure(self, c: Constraint, correction: F64, key: Hashable | None = None) -> None:
-        """Accept loop closures only in agreeing groups (ours, like SLAM Toolbox's chains).
+    def _part_linked(self, nid: int) -> None:
+        """Agreeing matches put the part after the last gap (or trajectory start) in place:
+        no more wide searches for it, and a solve before the next node."""
+        self.gap_search.left = 0
+        self._linked_now = True
+        link = self.links[-1] if self.links else None
+        if (
+            link is not None
+            and link.linked_node is None
+            and self.nodes[nid].trajectory == link.trajectory
+        ):
+            link.linked_node = nid
+            link.linked_stamp = self.nodes[nid].stamp
+            link.searches = self.gap_search.searches - link.searches
 
-        ``correction`` is how far the match says the node's estimate is off. A wrong match in a
-        look-alike place gives a random correction within the search window; true matches of
-        nearby nodes against the same submap (the group ``key``, by default the submap) agree
-        on it. Candidates wait until ``loop_closure_min_agreeing`` of them agree within the
-        tolerances.
-        """
-        o = self.options
-        pending = self.pending_closures.setdefault(c.submap_id if key is None else key, [])
-        agree = [
-            k
-            for k, (other, corr) in enumerate(pending)
-            if np.hypot(*(corr[:2] - correction[:2])) <= o.loop_closure_agreement_translation
-            and abs(se2.wrap_angle(corr[2] - correction[2])) <= o.loop_closure_agreement_rotation
-        ]
-        if len(agree) + 1 >= o.loop_closure_min_agreeing:
-            for k in sorted(agree, reverse=True):
-                self.constraints.append(pending.pop(k)[0])
-            self.constraints.append(c)
-            return
-        pending.append((c, correction))
+    def verify_closure(self, c: Constraint, correction: F64, key: Hashable | None = None) -> bool:
+        """Offer a loop closure to its agreement group (``key``, by default its submap;
+        mapping.pose_graph.closure_agreement); True when the group was accepted with it."""
+        accepted = self.agreement.offer(c.submap_id if key is None else key, c, correction)
+        self.constraints.extend(accepted)
+        return bool(accepted)
 
     # --- optimization -----------------------------------------------------------------------
     def problem(self) -> tuple[SpaProblem, int]:
