@@ -24,7 +24,12 @@ if TYPE_CHECKING:
     from surveyor.pipelines.profiles import ProfileChoice
 
 LogArg = Annotated[
-    Path, typer.Argument(metavar="LOG", help="ROS 1/2 bag, MCAP, CARMEN log or sim output.")
+    list[Path],
+    typer.Argument(
+        metavar="LOG...",
+        help="ROS 1/2 bag, MCAP, CARMEN log or sim output; several: one trajectory each, "
+        "all in one map (trajectory_K.tum, scan_poses_K.tum per log, K from 0).",
+    ),
 ]
 OutOpt = Annotated[Path, typer.Option("-o", "--out", metavar="DIR", help="Output folder.")]
 ConfigOpt = Annotated[Path | None, typer.Option(metavar="FILE", help="YAML config file.")]
@@ -91,7 +96,8 @@ def register(app: typer.Typer) -> None:
         no_mcap: NoMcapOpt = False,
         plain_map: PlainMapOpt = False,
     ) -> None:
-        """Build an occupancy-grid map and an optimized trajectory from LOG."""
+        """Build an occupancy-grid map and an optimized trajectory from LOG (or from several
+        logs, one trajectory each, linked into one map)."""
         started = time.perf_counter()
         with cli_errors(), interrupted(out, started, "the map was not finished"):
             overrides = list(set_ or [])
@@ -109,12 +115,13 @@ def register(app: typer.Typer) -> None:
                 overrides.append("output.write_mcap=false")
             if plain_map:
                 overrides.append("output.map_overlays=false")
-            result = _run(log_input(log), out, config, overrides, profile, quiet, method)
+            logs = [log_input(p) for p in log]
+            result = _run(logs, out, config, overrides, profile, quiet, method)
             _summary(result, out)
 
 
 def _run(
-    log: Path,
+    log: list[Path],
     out: Path,
     config: Path | None,
     overrides: list[str],
@@ -167,8 +174,21 @@ def _summary(result: MappingResult, out: Path) -> None:
             f"{r['loop_closure_constraints']} loop closures; {skipped} messages skipped; "
             f"{r['wall_seconds']:.1f} s wall, {r['real_time_factor']:.1f}x real time"
         )
+    links = r.get("trajectories") or []
+    for t in links[1:]:  # type: ignore[union-attr]
+        how = (
+            f"linked {t['linked_after_s']:.1f} s after its start ({t['searches']} searches)"
+            if t["linked"]
+            else "NOT linked: its part of the map is placed by nothing"
+        )
+        say(f"trajectory {t['trajectory']}: {t['nodes']} nodes, {how}")
+    logs = r.get("logs")
+    trajectory = (
+        f"{out / 'trajectory.tum'} (+ scan_poses.tum, the scanner's)"
+        if not logs
+        else f"{out / 'trajectory_K.tum'} for K = 0..{len(logs) - 1} (+ scan_poses_K.tum)"  # type: ignore[arg-type]
+    )
     say(
-        f"map: {out / 'map.yaml'} (+ map.pgm, map.png); trajectory: "
-        f"{out / 'trajectory.tum'} (+ scan_poses.tum, the scanner's); "
+        f"map: {out / 'map.yaml'} (+ map.pgm, map.png); trajectory: {trajectory}; "
         f"report: {out / 'report.json'}"
     )

@@ -51,9 +51,19 @@ def sim(
         metavar="T",
         help="teleport the robot at this robot time (= --set kidnap.at=T)",
     ),
+    robots: int = typer.Option(
+        1,
+        "--robots",
+        metavar="N",
+        min=1,
+        help="N robots in the world, each its own log and truth in DIR/robot_K (K from 0): robot "
+        "K starts K/N of the way round the route, seed + K",
+    ),
 ) -> None:
     """Simulate WORLD and write DIR/sim.mcap, DIR/ground_truth.tum, DIR/sim_config.yaml and
-    DIR/obstacles.yaml (plus DIR/kidnap.yaml when the robot is kidnapped).
+    DIR/obstacles.yaml (plus DIR/kidnap.yaml when the robot is kidnapped); with --robots N,
+    the same in DIR/robot_K for each robot (random obstacles are then not offered: each robot's
+    seed would place its own).
 
     ground_truth.tum is base_link in the map frame at every LiDAR scan, stamped with true
     time; a sensor clock offset (clock.offsets.*) shifts only that sensor's header stamps.
@@ -62,6 +72,7 @@ def sim(
     where it has one (office).
     """
     from surveyor.core.config import load_config
+    from surveyor.core.errors import ConfigError
     from surveyor.io.ros2_mcap_writer import Ros2McapWriter
     from surveyor.sim.config import SimConfig
     from surveyor.sim.simulate import simulate
@@ -78,17 +89,22 @@ def sim(
             if value is not None:
                 sets.append(f"{key}={value}")
         cfg = load_config(SimConfig, config, sets)
+        if robots > 1 and (cfg.random_obstacles or cfg.people):
+            raise ConfigError("--robots N: random obstacles would differ per robot; leave them out")
         w = get_world(world)
         out_folder(out).mkdir(parents=True, exist_ok=True)
-        started = time.perf_counter()
-        with (
-            console.status(Text(f"simulating {w.name}...")),
-            Ros2McapWriter(out / "sim.mcap") as writer,
-        ):
-            result = simulate(w, cfg, seed=seed, sink=writer)
-        elapsed = time.perf_counter() - started
-        _write_outputs(result, out)
-    _summary(result, out, elapsed)
+        for k in range(robots):
+            folder = out if robots == 1 else out / f"robot_{k}"
+            folder.mkdir(parents=True, exist_ok=True)
+            started = time.perf_counter()
+            with (
+                console.status(Text(f"simulating {w.name}...")),
+                Ros2McapWriter(folder / "sim.mcap") as writer,
+            ):
+                result = simulate(w.starting_at(k / robots), cfg, seed=seed + k, sink=writer)
+            elapsed = time.perf_counter() - started
+            _write_outputs(result, folder)
+            _summary(result, folder, elapsed)
 
 
 def _flow_yaml(data: object) -> str:

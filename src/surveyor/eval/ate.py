@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,3 +81,27 @@ def ate_in_order(est: Trajectory, ref_poses: NDArray[np.float64], align: Alignme
         se3.yaw_to_quat(ref[:, 2]),
     )
     return ate(est, truth, align, max_diff=0.0)
+
+
+def ate_in_one_frame(
+    pairs: Sequence[tuple[Trajectory, Trajectory]], align: Alignment = Alignment.SE2
+) -> list[AteResult]:
+    """ATE of several trajectories of one map, each against its reference (stamps associated
+    within each pair), under ONE alignment fitted to all of them: a trajectory placed wrong
+    relative to the others shows, where aligning each alone would hide it."""
+    matched = []
+    for est, ref in pairs:
+        ia, ib = associate(est.stamps, ref.stamps, max_diff=0.01)
+        matched.append((est, ia, est.subset(ia).matrices(), ref.subset(ib).matrices()))
+    e_all = np.concatenate([m[2] for m in matched])
+    r_all = np.concatenate([m[3] for m in matched])
+    if len(e_all) < 2:
+        raise SurveyorError("fewer than two poses matched by timestamp")
+    m, s = align_transform(e_all[:, :3, 3], r_all[:, :3, 3], align)
+    out = []
+    for est, ia, e, r in matched:
+        e = apply_alignment(e, m, s)
+        trans = np.linalg.norm(e[:, :3, 3] - r[:, :3, 3], axis=1)
+        rot = se3.rotation_angle(np.swapaxes(r[:, :3, :3], 1, 2) @ e[:, :3, :3])
+        out.append(AteResult(est.stamps[ia], trans, rot, align, m, s, len(est) - len(ia)))
+    return out

@@ -54,6 +54,20 @@ class LocalSlamStream:
         self, config: MapConfig, inputs: MapInputs, progress: ScanProgress | None = None
     ) -> None:
         self.config = config
+        self.progress = progress
+        # Stamps at which a new trajectory starts (start_trajectory), oldest first.
+        self.trajectory_starts: list[float] = []
+        self._past_locals: list[LocalTrajectoryBuilder] = []  # of the trajectories before
+        self.skipped: Counter[str] = Counter()
+        # Per scan, in the order matched:
+        self.scan_stamps: list[float] = []
+        self.scan_local: list[F64] = []
+        self.scan_mounts: list[F64] = []  # the scanner's pose on the robot
+        self._open_inputs(inputs, _calibration(config))
+
+    def _open_inputs(self, inputs: MapInputs, calibration: OdometryCalibration | None) -> None:
+        """The input side of one log: odometry, IMU, scan input and a fresh local SLAM."""
+        config = self.config
         c = config.input
         self.odometry: OdometryInput | None = None
         if inputs.odometry:
@@ -83,10 +97,12 @@ class LocalSlamStream:
             inputs.scan_filter,
         )
         buffer = self.odometry.buffer if self.odometry is not None else None
+        old = getattr(self, "local", None)
         self.local = LocalTrajectoryBuilder(
             config.local_slam,
-            PoseExtrapolator(buffer, calibration=_calibration(config)),
+            PoseExtrapolator(buffer, calibration=calibration),
             gravity=self.gravity,
+            matchers=None if old is None else old.matchers,
             imu_rotation=self.gyro,
         )
         self.lag_tracker: OdometryLagTracker | None = None
@@ -95,17 +111,19 @@ class LocalSlamStream:
                 self.lag_tracker = OdometryLagTracker(c.odometry_lag)
             else:
                 buffer.time_offset = float(c.odometry_time_offset)
-        self.progress = progress
-        # Stamps at which a new trajectory starts (start_trajectory), oldest first.
-        self.trajectory_starts: list[float] = []
-        self._past_locals: list[LocalTrajectoryBuilder] = []  # of the trajectories before
-        self.skipped: Counter[str] = Counter()
         self._waiting = ScanQueue(c.odometry_wait_seconds)
         self._first_stamp: float | None = None
-        # Per scan, in the order matched:
-        self.scan_stamps: list[float] = []
-        self.scan_local: list[F64] = []
-        self.scan_mounts: list[F64] = []  # the scanner's pose on the robot
+
+    def start_log(self, inputs: MapInputs) -> None:
+        """Another log from here on, a new trajectory in the same map: what is left of the
+        last log is matched, and its input side (odometry, transforms, IMU, local SLAM) is
+        replaced by a new one; only the matchers are kept (another robot may have another
+        odometry: no calibration carried over)."""
+        self.drain()
+        self.local.submaps.restart()
+        self._past_locals.append(self.local)
+        self._open_inputs(inputs, _calibration(self.config))
+        self.on_trajectory_start()
 
     # --- messages in ----------------------------------------------------------------------
 

@@ -11,7 +11,8 @@ products (:mod:`surveyor.pipelines.products`): ``config.yaml`` as used, ``trajec
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterable
+from collections import Counter
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -126,7 +127,7 @@ def choose_inputs(
 
 
 def map_log(
-    path: str | Path,
+    path: str | Path | Sequence[str | Path],
     out_dir: str | Path,
     config: MapConfig | None = None,
     progress: Progress | None = None,
@@ -137,25 +138,43 @@ def map_log(
     method: str = "graph",
     hector: HectorOptions | None = None,
 ) -> MappingResult:
-    """Run SLAM on a log and write the products into ``out_dir``.
+    """Run SLAM on a log (or several, one trajectory each, into one map) and write the
+    products into ``out_dir``.
 
     Every ``timeline_every`` scans the run's cost, memory and map size are sampled into the
     report's ``timeline`` (:mod:`surveyor.pipelines.run_timeline`; 0: not recorded).
     ``method``: ``graph`` (this job), or a comparison baseline, ``hector`` (with ``hector``'s
     options) or ``odometry`` (:mod:`surveyor.pipelines.baseline_map_job`: same products)."""
+    paths = [Path(p) for p in ([path] if isinstance(path, (str, Path)) else path)]
     if method != "graph":
+        if len(paths) != 1:
+            raise InputError(str(paths[1]), f"--method {method} maps one log at a time")
         from surveyor.pipelines.baseline_map_job import baseline_map_log
 
         return baseline_map_log(
-            path, out_dir, method, config, progress, profile, on_profile, hector
+            paths[0], out_dir, method, config, progress, profile, on_profile, hector
         )
     return _map_graph(
-        path, out_dir, config, progress, profile, on_profile, on_phase, timeline_every
+        paths, out_dir, config, progress, profile, on_profile, on_phase, timeline_every
     )
 
 
+@dataclass
+class _LogRead:
+    """What reading one log gave, besides the builder's state."""
+
+    path: Path
+    topics: MapTopics
+    scans_read: int
+    read_report: Any
+    sensor_report: dict[str, Any]
+    loss: str
+    kept: ScanKeeper
+    first_scan: int  # index of its first scan among all the builder's scans
+
+
 def _map_graph(
-    path: str | Path,
+    paths: list[Path],
     out_dir: str | Path,
     config: MapConfig | None,
     progress: Progress | None,
@@ -164,72 +183,147 @@ def _map_graph(
     on_phase: PhaseProgress | None,
     timeline_every: int,
 ) -> MappingResult:
-    """Graph SLAM (``--method graph``)."""
+    """Graph SLAM (``--method graph``); with several logs, one trajectory each, the profile
+    chosen from the first."""
     cfg = config or MapConfig()
-    path = Path(path)
     wall0 = time.perf_counter()
     products = Products(out_dir)
-    with LogSource(path, echo=cfg.input.echo) as src:
-        scan_stamps, stamps, choice, cfg, topics = choose_inputs(src, cfg, profile)
-        if on_profile is not None:
-            on_profile(choice)
-        products.config(cfg)  # as used, with the profile
-        total = src.count(topics.scan)
-        timeline = RunTimeline(every=timeline_every)
-        builder = MapBuilder(
-            cfg,
-            map_inputs(cfg, src, topics, scan_filter(cfg.sensors)),
-            _on_scan(timeline, progress, total),
-            on_phase,
-        )
-        timeline.builder = builder
-        builder.trajectory_starts = trajectory_cuts(scan_stamps, cfg.input.split)
-        messages = src.stream(cfg.sensors, topics.streamed())
-        window = time_window(messages, cfg.input.start, cfg.input.end)
-        kept = ScanKeeper(topics.scan, cfg.output.write_mcap)  # the scans, for run.mcap
-        scans_read = feed(builder, kept.wrap(window), topics.scan)
-        builder.drain()
-        timeline.sample_end()  # every scan matched, before the final phase
-        read_report, sensor_report = src.read_report, src.sensor_report
-        loss = read_loss(read_report, topics.scan, scan_stamps, src.count(topics.scan))
-    if not builder.scan_stamps:
-        raise InputError(str(path), f"no usable scans on {topics.scan}")
+    builder: MapBuilder | None = None
+    timeline = RunTimeline(every=timeline_every)
+    reads: list[_LogRead] = []
+    for path in paths:
+        with LogSource(path, echo=cfg.input.echo) as src:
+            if builder is None:
+                scan_stamps, stamps, choice, cfg, topics = choose_inputs(src, cfg, profile)
+                if on_profile is not None:
+                    on_profile(choice)
+                products.config(cfg)  # as used, with the profile
+                builder = MapBuilder(
+                    cfg,
+                    map_inputs(cfg, src, topics, scan_filter(cfg.sensors)),
+                    _on_scan(timeline, progress, src.count(topics.scan)),
+                    on_phase,
+                )
+                timeline.builder = builder
+                builder.trajectory_starts = trajectory_cuts(scan_stamps, cfg.input.split)
+            else:
+                scan_stamps = src.stamps(pick_scan_topic(src, cfg))
+                topics = pick_topics(src, cfg, pick_scan_topic(src, cfg))
+                builder.progress = _on_scan(timeline, progress, src.count(topics.scan))
+                builder.start_log(map_inputs(cfg, src, topics, scan_filter(cfg.sensors)))
+            reads.append(_read(builder, src, cfg, topics, scan_stamps, path))
+    assert builder is not None
+    timeline.sample_end()  # every scan matched, before the final phase
+    for r, (first, end) in zip(reads, _log_rows(reads, len(builder.scan_stamps)), strict=True):
+        if end == first:
+            raise InputError(str(r.path), f"no usable scans on {r.topics.scan}")
     result = builder.finish()
     timeline.finished()
-    products.trajectory(result.trajectory, "trajectory.tum")
-    # The scanner's own poses: what benchmarks built from laser poses (the Freiburg relations,
-    # CARMEN's FLASER poses) measure; differs from trajectory.tum by the mounting offset.
-    products.trajectory(result.scan_poses, "scan_poses.tum")
-    if result.graph_scan_poses is not None:  # what the refinement started from, to compare
-        products.trajectory(result.graph_scan_poses, "scan_poses_graph.tum")
-    products.occupancy(result.grid, png=cfg.output.write_png)
-    # map.png overlays, run.mcap
-    write_map_views(products, cfg, result.trajectory, result.scan_poses, result.grid, kept.scans)
-    products.arrays(builder.state().to_arrays(), "state.npz")
-    warnings = [f"{path}: {w}" for w in result.warnings]
-    if loss:
-        warnings.insert(0, f"{path}: damaged log: {loss}")
-    repairs = repair_summary(sensor_report)
-    if repairs:
-        warnings.append(f"{path}: sensor repairs: {repairs}")
-    read_report.skipped.update(result.skipped)
+    _write_products(products, cfg, builder, result, reads)
+    report = _report(reads[0].path, cfg, reads[0].topics, choice, result, 0, 0.0)
+    warnings = _log_warnings(reads, result)
+    summary = _read_summary(reads, warnings, result.skipped)
+    report.update(summary, timeline=timeline.to_report())
+    report["scan_stamp_burst_fraction"] = stamps.burst_fraction
+    report["scan_spacing"] = None if stamps.spacing is None else asdict(stamps.spacing)
     wall = time.perf_counter() - wall0
-    report = _report(path, cfg, topics, choice, result, scans_read, wall)
-    report.update(
-        messages_skipped=dict(read_report.skipped),
-        problems=read_report.problems[:20],
-        read_loss=loss,
-        clock_offsets=sensor_report["clock_offsets"],
-        dropped=sensor_report["dropped"],
-        reordered=sensor_report["reordered"],
-        sensors=sensor_report,
-        warnings=warnings,
-        scan_stamp_burst_fraction=stamps.burst_fraction,
-        scan_spacing=None if stamps.spacing is None else asdict(stamps.spacing),
-        timeline=timeline.to_report(),
-    )
+    log_seconds = float(report["log_seconds"])
+    report.update(wall_seconds=wall, real_time_factor=log_seconds / wall if wall > 0 else None)
     products.report(report)
     return MappingResult(result.trajectory, report, warnings, choice)
+
+
+def _read(
+    builder: MapBuilder,
+    src: LogSource,
+    cfg: MapConfig,
+    topics: MapTopics,
+    scan_stamps: Any,
+    path: Path,
+) -> _LogRead:
+    """Every message of one log into the builder, and what reading it gave."""
+    first = len(builder.scan_stamps)
+    messages = src.stream(cfg.sensors, topics.streamed())
+    window = time_window(messages, cfg.input.start, cfg.input.end)
+    kept = ScanKeeper(topics.scan, cfg.output.write_mcap)  # the scans, for run.mcap
+    scans_read = feed(builder, kept.wrap(window), topics.scan)
+    builder.drain()
+    loss = read_loss(src.read_report, topics.scan, scan_stamps, src.count(topics.scan))
+    return _LogRead(path, topics, scans_read, src.read_report, src.sensor_report, loss, kept, first)
+
+
+def _write_products(
+    products: Products,
+    cfg: MapConfig,
+    builder: MapBuilder,
+    result: MapResult,
+    reads: list[_LogRead],
+) -> None:
+    """Trajectories (one pair of files per log when there are several), map, views, state."""
+    if len(reads) == 1:
+        products.trajectory(result.trajectory, "trajectory.tum")
+        # The scanner's own poses: what benchmarks built from laser poses (the Freiburg
+        # relations, CARMEN's FLASER poses) measure; differs from trajectory.tum by the mount.
+        products.trajectory(result.scan_poses, "scan_poses.tum")
+        if result.graph_scan_poses is not None:  # what the refinement started from
+            products.trajectory(result.graph_scan_poses, "scan_poses_graph.tum")
+    else:
+        for k, (a, b) in enumerate(_log_rows(reads, len(result.trajectory))):
+            products.trajectory(result.trajectory.subset(np.arange(a, b)), f"trajectory_{k}.tum")
+            products.trajectory(result.scan_poses.subset(np.arange(a, b)), f"scan_poses_{k}.tum")
+    products.occupancy(result.grid, png=cfg.output.write_png)
+    if len(reads) == 1:  # map.png overlays, run.mcap
+        scans = reads[0].kept.scans
+        write_map_views(products, cfg, result.trajectory, result.scan_poses, result.grid, scans)
+    else:  # map.png with every trajectory; no run.mcap: the logs' times may overlap
+        rows = _log_rows(reads, len(result.trajectory))
+        parts = [result.trajectory.subset(np.arange(a, b)) for a, b in rows]
+        write_map_views(products, cfg, parts, None, result.grid, [])
+    products.arrays(builder.state().to_arrays(), "state.npz")
+
+
+def _log_rows(reads: list[_LogRead], total: int) -> list[tuple[int, int]]:
+    """Each log's rows (first, end) among the builder's scans."""
+    starts = [r.first_scan for r in reads]
+    return list(zip(starts, [*starts[1:], total], strict=True))
+
+
+def _log_warnings(reads: list[_LogRead], result: MapResult) -> list[str]:
+    warnings = [f"{reads[-1].path}: {w}" for w in result.warnings]
+    for r in reversed(reads):
+        if r.loss:
+            warnings.insert(0, f"{r.path}: damaged log: {r.loss}")
+        repairs = repair_summary(r.sensor_report)
+        if repairs:
+            warnings.append(f"{r.path}: sensor repairs: {repairs}")
+    return warnings
+
+
+def _read_summary(
+    reads: list[_LogRead], warnings: list[str], builder_skipped: Counter[str]
+) -> dict[str, Any]:
+    """The report's reading part: the first log's sensors, every log's counts."""
+    sr = reads[0].sensor_report
+    skipped = Counter[str](builder_skipped)
+    for r in reads:
+        skipped.update(r.read_report.skipped)
+    out: dict[str, Any] = {
+        "scans_read": sum(r.scans_read for r in reads),
+        "messages_skipped": dict(skipped),
+        "problems": [p for r in reads for p in r.read_report.problems][:20],
+        "read_loss": "; ".join(r.loss for r in reads if r.loss),
+        "clock_offsets": sr["clock_offsets"],
+        "dropped": sr["dropped"],
+        "reordered": sr["reordered"],
+        "sensors": sr,
+        "warnings": warnings,
+    }
+    if len(reads) > 1:
+        out["logs"] = [
+            {"input": str(r.path), "scan_topic": r.topics.scan, "scans_read": r.scans_read}
+            for r in reads
+        ]
+    return out
 
 
 def trajectory_cuts(scan_stamps: Any, parts: int) -> list[float]:

@@ -55,24 +55,29 @@ class ScanKeeper:
 def write_map_views(
     products: Products,
     cfg: MapConfig,
-    trajectory: Trajectory,
-    scan_poses: Trajectory,
+    trajectory: Trajectory | list[Trajectory],
+    scan_poses: Trajectory | None,
     grid: ProbabilityGrid,
     scans: list[LaserScan],
 ) -> None:
     """``map.png`` with overlays (``output.map_overlays``, when a PNG is written) and
     ``run.mcap`` (``output.write_mcap``) of any mapping method: ``trajectory`` (the tracking
     frame) and ``scan_poses`` (the scanner) per scan, ``grid`` the map as written to
-    ``map.pgm``, ``scans`` what a :class:`ScanKeeper` kept."""
-    if len(trajectory) == 0:
+    ``map.pgm``, ``scans`` what a :class:`ScanKeeper` kept. Several trajectories (one per
+    log): each drawn on ``map.png``, no ``run.mcap`` (their times may overlap)."""
+    parts = trajectory if isinstance(trajectory, list) else [trajectory]
+    if sum(len(t) for t in parts) == 0:
         return
     occ = occupancy_of(grid)
     if cfg.output.write_png and cfg.output.map_overlays:
         from surveyor.viz.map_overlay import OverlayPath, plot_map_overlay
 
-        xy = trajectory.se2()[:, :2]
-        plot_map_overlay(products.path("map.png"), occ, [OverlayPath("trajectory", xy)])
-    if cfg.output.write_mcap:
+        names = (
+            ["trajectory"] if len(parts) == 1 else [f"trajectory {k}" for k in range(len(parts))]
+        )
+        paths = [OverlayPath(n, t.se2()[:, :2]) for n, t in zip(names, parts, strict=True)]
+        plot_map_overlay(products.path("map.png"), occ, paths)
+    if cfg.output.write_mcap and isinstance(trajectory, Trajectory) and scan_poses is not None:
         frame = cfg.input.tracking_frame
         write_map_mcap(products.path("run.mcap"), occ, trajectory, scan_poses, scans, frame)
         products.record("run.mcap")

@@ -62,6 +62,16 @@ class World:
             return self
         return replace(self, route=self.car_route, closed=True, laps=self.car_laps, car_route=None)
 
+    def starting_at(self, fraction: float) -> World:
+        """The world with its route started ``fraction`` of the way round (a closed route's
+        waypoints rolled to the nearest one; an open route is driven backwards from its end
+        for fraction ≥ 0.5): where another robot in the same world starts."""
+        k = len(self.route)
+        if self.closed:
+            i = round(fraction * k) % k
+            return replace(self, route=np.roll(self.route, -i, axis=0))
+        return replace(self, route=self.route[::-1].copy()) if fraction >= 0.5 else self
+
     def route_length(self) -> float:
         pts = np.vstack([self.route, self.route[:1]]) if self.closed else self.route
         return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
