@@ -7,7 +7,7 @@ DATA   ?= ../shared/data
 .PHONY: install demo test lint format bench bench-info bench-slam2d bench-odometry bench-fusion \
 	bench-sensors bench-filters bench-localization bench-localize-logs bench-localize-sim bench-fuzz \
 	bench-long-run bench-planners bench-navigation bench-baselines bench-map-measure \
-	bench-map-compare bench-lidar-imu bench-robustness clean
+	bench-map-compare bench-lidar-imu bench-robustness bench-multi-trajectory clean
 
 install: $(VENV)/.installed
 
@@ -35,7 +35,7 @@ format: install
 bench: bench-info bench-slam2d bench-odometry bench-fusion bench-sensors bench-filters \
 	bench-localization bench-localize-logs bench-localize-sim bench-fuzz bench-long-run \
 	bench-planners bench-navigation bench-baselines bench-map-measure bench-map-compare \
-	bench-lidar-imu bench-robustness
+	bench-lidar-imu bench-robustness bench-multi-trajectory
 
 bench-info: install
 	$(PY) benchmarks/bench_info.py --data $(DATA)
@@ -87,6 +87,9 @@ bench-map-measure: install
 
 bench-baselines: install
 	$(PY) benchmarks/bench_baselines.py --data $(DATA)
+
+bench-multi-trajectory: install
+	$(PY) benchmarks/bench_multi_trajectory.py --data $(DATA)
 
 bench-robustness: install
 	$(PY) benchmarks/bench_robustness.py --data $(DATA)

@@ -70,3 +70,62 @@ def test_a_log_split_in_three_is_linked_into_one_map(robots: Path, mapped_log: L
     whole = ate_in_one_frame([(run.trajectory(), truth)])[0].summary()
     single = ate_in_one_frame([(mapped_log(log, "--no-mcap").trajectory(), truth)])[0].summary()
     assert whole["ate_mean_m"] < max(2 * single["ate_mean_m"], 0.01), (whole, single)
+
+
+def test_the_saved_state_loads_the_same_trajectories_in_a_new_process(
+    robots: Path, mapped_log: LogMapper, tmp_path: Path
+) -> None:
+    """Both robots' nodes, their trajectory ids and poses, read back in another interpreter
+    to 1e-9 (exactly: nothing is recomputed on loading)."""
+    import subprocess
+    import sys
+
+    from surveyor.io.state_file import read_arrays
+    from surveyor.mapping.map_state import MapState
+
+    logs = [robots / f"robot_{k}" / "sim.mcap" for k in (0, 1)]
+    run = mapped_log(logs[0], str(logs[1]), "--no-mcap")
+    state = MapState.from_arrays(read_arrays(run.out / "state.npz"))
+    assert state.node_trajectory is not None
+    assert sorted(set(state.node_trajectory.tolist())) == [0, 1]
+    assert len(state.node_stamp) == run.report["nodes"]
+    code = (
+        "import sys, numpy as np\n"
+        "from surveyor.io.state_file import read_arrays\n"
+        "from surveyor.mapping.map_state import MapState\n"
+        "s = MapState.from_arrays(read_arrays(sys.argv[1]))\n"
+        "np.savez(sys.argv[2], pose=s.node_global_pose, traj=s.node_trajectory)\n"
+    )
+    dst = tmp_path / "loaded.npz"
+    subprocess.run([sys.executable, "-c", code, str(run.out / "state.npz"), str(dst)], check=True)
+    loaded = np.load(dst)
+    assert np.max(np.abs(loaded["pose"] - state.node_global_pose)) <= 1e-9
+    assert np.array_equal(loaded["traj"], state.node_trajectory)
+
+
+def test_a_truncated_or_hand_edited_state_is_one_clear_error(
+    robots: Path, mapped_log: LogMapper, tmp_path: Path
+) -> None:
+    import json
+
+    from surveyor.core.errors import InputError
+    from surveyor.io.state_file import read_arrays, write_arrays
+    from surveyor.mapping.map_state import MapState
+
+    logs = [robots / f"robot_{k}" / "sim.mcap" for k in (0, 1)]
+    src = mapped_log(logs[0], str(logs[1]), "--no-mcap").out / "state.npz"
+    data = src.read_bytes()
+    cut = tmp_path / "cut.npz"
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(InputError, match="not a readable array archive"):
+        read_arrays(cut)
+    arrays = read_arrays(src)
+    edited = dict(arrays, node_trajectory=arrays["node_trajectory"][:-3])
+    write_arrays(tmp_path / "edited.npz", edited)
+    with pytest.raises(InputError, match="node_trajectory has shape"):
+        MapState.from_arrays(read_arrays(tmp_path / "edited.npz"), "edited.npz")
+    meta = json.loads(bytes(arrays["meta"]).decode())
+    meta["version"] = 7
+    future = dict(arrays, meta=np.frombuffer(json.dumps(meta).encode(), np.uint8))
+    with pytest.raises(InputError, match="state version 7"):
+        MapState.from_arrays(future, "future.npz")

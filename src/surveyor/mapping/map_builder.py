@@ -202,6 +202,7 @@ class MapBuilder(LocalSlamStream):
                 "loop_closure": [c.loop_closure for c in cs],
             },
             tracking_frame=self.config.input.tracking_frame,
+            node_trajectory=np.array([n.trajectory for n in g.nodes], np.int64),
         )
 
     def stats(self) -> dict[str, object]:

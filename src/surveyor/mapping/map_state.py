@@ -1,7 +1,8 @@
 """The state of a finished mapping run, as plain arrays: what localization in a frozen map and
 later runs load. No code is stored, only numbers and one JSON text, so loading executes nothing.
 
-Format ``surveyor-map-state`` version 1: a NumPy ``.npz`` archive of the arrays listed in
+Format ``surveyor-map-state`` version 2 (version 1, without ``node_trajectory``, still reads:
+one trajectory): a NumPy ``.npz`` archive of the arrays listed in
 ``docs/state_format.md`` (name, dtype, shape, meaning), read with ``allow_pickle=False``.
 """
 
@@ -18,7 +19,8 @@ from surveyor.core.errors import InputError
 from surveyor.mapping.probability_grid import ProbabilityGrid
 
 FORMAT = "surveyor-map-state"
-VERSION = 1
+VERSION = 2
+READABLE = (1, 2)  # versions this code reads
 
 
 @dataclass
@@ -39,6 +41,7 @@ class MapState:
     node_points: list[F64]
     constraints: dict[str, np.ndarray] = field(default_factory=dict)
     tracking_frame: str = "base_link"
+    node_trajectory: np.ndarray | None = None  # (N,) which trajectory each node is of; None: 0
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         s = self.submaps
@@ -71,6 +74,11 @@ class MapState:
             "node_stamp": np.asarray(self.node_stamp, np.float64),
             "node_local_pose": _poses(self.node_local_pose),
             "node_global_pose": _poses(self.node_global_pose),
+            "node_trajectory": (
+                np.zeros(len(self.node_stamp), np.int64)
+                if self.node_trajectory is None
+                else np.asarray(self.node_trajectory, np.int64)
+            ),
             "node_points_offset": np.concatenate([[0], np.cumsum([len(p) for p in pts])]).astype(
                 np.int64
             ),
@@ -126,6 +134,7 @@ class MapState:
             points,
             constraints,
             str(meta.get("tracking_frame", "base_link")),
+            a["node_trajectory"].copy() if "node_trajectory" in a else np.zeros(n_node, np.int64),
         )
 
 
@@ -166,10 +175,14 @@ def _meta(a: dict[str, np.ndarray], source: str) -> dict[str, Any]:
         raise InputError(source, f"unreadable state metadata: {e}") from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise InputError(source, f"not a {FORMAT} file")
-    if meta.get("version") != VERSION:
+    if meta.get("version") not in READABLE:
         raise InputError(
-            source, f"state version {meta.get('version')} (this surveyor reads {VERSION})"
+            source,
+            f"state version {meta.get('version')} (this surveyor reads "
+            f"{', '.join(map(str, READABLE))})",
         )
+    if meta["version"] >= 2 and "node_trajectory" not in a:
+        raise InputError(source, f"not a {FORMAT} version 2 file: no node_trajectory")
     return meta
 
 
@@ -187,6 +200,8 @@ def _check_shapes(a: dict[str, np.ndarray], n_sub: int, n_node: int, source: str
         "node_global_pose": (n_node, 3),
         "node_points_offset": (n_node + 1,),
     }
+    if "node_trajectory" in a:
+        expect["node_trajectory"] = (n_node,)
     for name, shape in expect.items():
         if a[name].shape != shape:
             raise InputError(source, f"{name} has shape {a[name].shape}, expected {shape}")
