@@ -6,6 +6,7 @@ Only light modules are imported here and at the top of the command modules: ``su
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -84,6 +85,34 @@ def interrupted(out: Path, started: float, what: str) -> Iterator[None]:
         elapsed = time.perf_counter() - started
         say(f"interrupted after {elapsed:.1f} s: {what}; {held}", style="red")
         raise typer.Exit(130) from None
+
+
+@contextmanager
+def stop_on_signal(what: str) -> Iterator[Callable[[], bool]]:
+    """Ctrl-C (SIGINT) or SIGTERM once: the ``stop()`` it yields turns true and the job
+    finishes ``what`` it has (one line says so); a second time: stop at once (KeyboardInterrupt,
+    see :func:`interrupted`)."""
+    import signal
+
+    asked = threading.Event()
+
+    def handler(signum: int, frame: object) -> None:
+        if asked.is_set():
+            raise KeyboardInterrupt
+        asked.set()
+        name = signal.Signals(signum).name
+        say(f"{name}: stopping reading, {what} (again to stop at once)", style="yellow")
+
+    signals = [signal.SIGINT, signal.SIGTERM]
+    if threading.current_thread() is not threading.main_thread():
+        yield asked.is_set  # signals reach the main thread only
+        return
+    before = [signal.signal(s, handler) for s in signals]
+    try:
+        yield asked.is_set
+    finally:
+        for s, h in zip(signals, before, strict=True):
+            signal.signal(s, h)
 
 
 def job_progress(label: str, unit: str, quiet: bool) -> Progress:

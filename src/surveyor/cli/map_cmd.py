@@ -17,6 +17,7 @@ from surveyor.cli.common import (
     rtf_progress,
     say,
     start_phase,
+    stop_on_signal,
 )
 
 if TYPE_CHECKING:
@@ -118,6 +119,8 @@ def register(app: typer.Typer) -> None:
             logs = [log_input(p) for p in log]
             result = _run(logs, out, config, overrides, profile, quiet, method)
             _summary(result, out)
+        if result.report.get("interrupted"):
+            raise typer.Exit(130)  # everything of what was read is written, but not the whole log
 
 
 def _run(
@@ -151,9 +154,19 @@ def _run(
         def on_profile(choice: ProfileChoice) -> None:
             say(choice.summary())
 
-        return map_log(
-            log, out, cfg, progress, profile, on_profile, on_phase, method=method, hector=hector
-        )
+        with stop_on_signal("mapping what was read and writing every product") as stop:
+            return map_log(
+                log,
+                out,
+                cfg,
+                progress,
+                profile,
+                on_profile,
+                on_phase,
+                method=method,
+                hector=hector,
+                stop=stop,
+            )
 
 
 def _summary(result: MappingResult, out: Path) -> None:
@@ -173,6 +186,14 @@ def _summary(result: MappingResult, out: Path) -> None:
             f"{r['scans_used']} scans → {r['nodes']} nodes, {r['submaps']} submaps, "
             f"{r['loop_closure_constraints']} loop closures; {skipped} messages skipped; "
             f"{r['wall_seconds']:.1f} s wall, {r['real_time_factor']:.1f}x real time"
+        )
+    stopped = r.get("interrupted")
+    if stopped:
+        say(
+            f"interrupted: mapped {stopped['log']} up to the scan stamped "  # type: ignore[index]
+            f"{stopped['last_scan_stamp']} ({stopped['scans_read']} scans read); every "  # type: ignore[index]
+            "product below is of that part",
+            style="yellow",
         )
     links = r.get("trajectories") or []
     for t in links[1:]:  # type: ignore[union-attr]

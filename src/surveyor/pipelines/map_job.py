@@ -137,9 +137,11 @@ def map_log(
     timeline_every: int = DEFAULT_EVERY,
     method: str = "graph",
     hector: HectorOptions | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> MappingResult:
     """Run SLAM on a log (or several, one trajectory each, into one map) and write the
-    products into ``out_dir``.
+    products into ``out_dir``. ``stop()`` true (a signal, say): reading stops there, and what
+    was read is mapped and written as usual, the report saying where it stopped.
 
     Every ``timeline_every`` scans the run's cost, memory and map size are sampled into the
     report's ``timeline`` (:mod:`surveyor.pipelines.run_timeline`; 0: not recorded).
@@ -155,7 +157,7 @@ def map_log(
             paths[0], out_dir, method, config, progress, profile, on_profile, hector
         )
     return _map_graph(
-        paths, out_dir, config, progress, profile, on_profile, on_phase, timeline_every
+        paths, out_dir, config, progress, profile, on_profile, on_phase, timeline_every, stop
     )
 
 
@@ -182,6 +184,7 @@ def _map_graph(
     on_profile: Callable[[ProfileChoice], None] | None,
     on_phase: PhaseProgress | None,
     timeline_every: int,
+    stop: Callable[[], bool] | None = None,
 ) -> MappingResult:
     """Graph SLAM (``--method graph``); with several logs, one trajectory each, the profile
     chosen from the first."""
@@ -192,6 +195,8 @@ def _map_graph(
     timeline = RunTimeline(every=timeline_every)
     reads: list[_LogRead] = []
     for path in paths:
+        if reads and stop is not None and stop():
+            break
         with LogSource(path, echo=cfg.input.echo) as src:
             if builder is None:
                 scan_stamps, stamps, choice, cfg, topics = choose_inputs(src, cfg, profile)
@@ -211,7 +216,7 @@ def _map_graph(
                 topics = pick_topics(src, cfg, pick_scan_topic(src, cfg))
                 builder.progress = _on_scan(timeline, progress, src.count(topics.scan))
                 builder.start_log(map_inputs(cfg, src, topics, scan_filter(cfg.sensors)))
-            reads.append(_read(builder, src, cfg, topics, scan_stamps, path))
+            reads.append(_read(builder, src, cfg, topics, scan_stamps, path, stop))
     assert builder is not None
     timeline.sample_end()  # every scan matched, before the final phase
     for r, (first, end) in zip(reads, _log_rows(reads, len(builder.scan_stamps)), strict=True):
@@ -224,6 +229,7 @@ def _map_graph(
     warnings = _log_warnings(reads, result)
     summary = _read_summary(reads, warnings, result.skipped)
     report.update(summary, timeline=timeline.to_report())
+    report["interrupted"] = _interruption(paths, reads, builder, stop)
     report["scan_stamp_burst_fraction"] = stamps.burst_fraction
     report["scan_spacing"] = None if stamps.spacing is None else asdict(stamps.spacing)
     wall = time.perf_counter() - wall0
@@ -240,13 +246,14 @@ def _read(
     topics: MapTopics,
     scan_stamps: Any,
     path: Path,
+    stop: Callable[[], bool] | None,
 ) -> _LogRead:
     """Every message of one log into the builder, and what reading it gave."""
     first = len(builder.scan_stamps)
     messages = src.stream(cfg.sensors, topics.streamed())
     window = time_window(messages, cfg.input.start, cfg.input.end)
     kept = ScanKeeper(topics.scan, cfg.output.write_mcap)  # the scans, for run.mcap
-    scans_read = feed(builder, kept.wrap(window), topics.scan)
+    scans_read = feed(builder, kept.wrap(window), topics.scan, stop)
     builder.drain()
     loss = read_loss(src.read_report, topics.scan, scan_stamps, src.count(topics.scan))
     return _LogRead(path, topics, scans_read, src.read_report, src.sensor_report, loss, kept, first)
@@ -280,6 +287,21 @@ def _write_products(
         parts = [result.trajectory.subset(np.arange(a, b)) for a, b in rows]
         write_map_views(products, cfg, parts, None, result.grid, [])
     products.arrays(builder.state().to_arrays(), "state.npz")
+
+
+def _interruption(
+    paths: list[Path], reads: list[_LogRead], builder: MapBuilder, stop: Callable[[], bool] | None
+) -> dict[str, Any] | None:
+    """Where reading stopped when asked to (None: every log was read to its end)."""
+    if stop is None or not stop():
+        return None
+    last = reads[-1]
+    return {
+        "log": str(last.path),
+        "last_scan_stamp": builder.scan_stamps[-1] if builder.scan_stamps else None,
+        "scans_read": last.scans_read,
+        "logs_not_read": [str(p) for p in paths[len(reads) :]],
+    }
 
 
 def _log_rows(reads: list[_LogRead], total: int) -> list[tuple[int, int]]:
@@ -365,10 +387,18 @@ def map_inputs(
     )
 
 
-def feed(builder: MapBuilder, stream: Iterable[tuple[str, Message]], scan_topic: str) -> int:
-    """Every message of the stream to the builder; returns the scans read on ``scan_topic``."""
+def feed(
+    builder: MapBuilder,
+    stream: Iterable[tuple[str, Message]],
+    scan_topic: str,
+    stop: Callable[[], bool] | None = None,
+) -> int:
+    """Every message of the stream to the builder (until ``stop()`` says to stop); returns the
+    scans read on ``scan_topic``."""
     scans = 0
     for topic, msg in stream:
+        if stop is not None and stop():
+            break
         if isinstance(msg, TransformStamped):
             builder.add_transform(msg)
         elif isinstance(msg, Imu):
