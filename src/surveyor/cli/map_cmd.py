@@ -17,6 +17,7 @@ from surveyor.cli.common import (
     rtf_progress,
     say,
     start_phase,
+    stop_on_signal,
 )
 
 if TYPE_CHECKING:
@@ -24,7 +25,12 @@ if TYPE_CHECKING:
     from surveyor.pipelines.profiles import ProfileChoice
 
 LogArg = Annotated[
-    Path, typer.Argument(metavar="LOG", help="ROS 1/2 bag, MCAP, CARMEN log or sim output.")
+    list[Path],
+    typer.Argument(
+        metavar="LOG...",
+        help="ROS 1/2 bag, MCAP, CARMEN log or sim output; several: one trajectory each, "
+        "all in one map (trajectory_K.tum, scan_poses_K.tum per log, K from 0).",
+    ),
 ]
 OutOpt = Annotated[Path, typer.Option("-o", "--out", metavar="DIR", help="Output folder.")]
 ConfigOpt = Annotated[Path | None, typer.Option(metavar="FILE", help="YAML config file.")]
@@ -57,6 +63,15 @@ MethodOpt = Annotated[
         "odometry: the odometry poses, scans inserted at them (a baseline).",
     ),
 ]
+SplitOpt = Annotated[
+    int,
+    typer.Option(
+        metavar="N",
+        min=1,
+        help="Cut the log into N trajectories of equal duration, mapped into one map: no "
+        "odometry across the cuts, start poses unknown (= --set input.split=N).",
+    ),
+]
 QuietOpt = Annotated[bool, typer.Option("--quiet", help="No progress bar.")]
 NoMcapOpt = Annotated[bool, typer.Option("--no-mcap", help="Do not write run.mcap.")]
 PlainMapOpt = Annotated[
@@ -77,11 +92,13 @@ def register(app: typer.Typer) -> None:
         no_odometry: NoOdometryOpt = False,
         no_imu: NoImuOpt = False,
         method: MethodOpt = "graph",
+        split: SplitOpt = 1,
         quiet: QuietOpt = False,
         no_mcap: NoMcapOpt = False,
         plain_map: PlainMapOpt = False,
     ) -> None:
-        """Build an occupancy-grid map and an optimized trajectory from LOG."""
+        """Build an occupancy-grid map and an optimized trajectory from LOG (or from several
+        logs, one trajectory each, linked into one map)."""
         started = time.perf_counter()
         with cli_errors(), interrupted(out, started, "the map was not finished"):
             overrides = list(set_ or [])
@@ -93,16 +110,21 @@ def register(app: typer.Typer) -> None:
                 overrides.append("input.use_odometry=false")
             if no_imu:
                 overrides += ["input.fuse_imu=false", "local_slam.use_imu_gravity_alignment=false"]
+            if split > 1:
+                overrides.append(f"input.split={split}")
             if no_mcap:
                 overrides.append("output.write_mcap=false")
             if plain_map:
                 overrides.append("output.map_overlays=false")
-            result = _run(log_input(log), out, config, overrides, profile, quiet, method)
+            logs = [log_input(p) for p in log]
+            result = _run(logs, out, config, overrides, profile, quiet, method)
             _summary(result, out)
+        if result.report.get("interrupted"):
+            raise typer.Exit(130)  # everything of what was read is written, but not the whole log
 
 
 def _run(
-    log: Path,
+    log: list[Path],
     out: Path,
     config: Path | None,
     overrides: list[str],
@@ -132,9 +154,19 @@ def _run(
         def on_profile(choice: ProfileChoice) -> None:
             say(choice.summary())
 
-        return map_log(
-            log, out, cfg, progress, profile, on_profile, on_phase, method=method, hector=hector
-        )
+        with stop_on_signal("mapping what was read and writing every product") as stop:
+            return map_log(
+                log,
+                out,
+                cfg,
+                progress,
+                profile,
+                on_profile,
+                on_phase,
+                method=method,
+                hector=hector,
+                stop=stop,
+            )
 
 
 def _summary(result: MappingResult, out: Path) -> None:
@@ -155,8 +187,29 @@ def _summary(result: MappingResult, out: Path) -> None:
             f"{r['loop_closure_constraints']} loop closures; {skipped} messages skipped; "
             f"{r['wall_seconds']:.1f} s wall, {r['real_time_factor']:.1f}x real time"
         )
+    stopped = r.get("interrupted")
+    if stopped:
+        say(
+            f"interrupted: mapped {stopped['log']} up to the scan stamped "  # type: ignore[index]
+            f"{stopped['last_scan_stamp']} ({stopped['scans_read']} scans read); every "  # type: ignore[index]
+            "product below is of that part",
+            style="yellow",
+        )
+    links = r.get("trajectories") or []
+    for t in links[1:]:  # type: ignore[union-attr]
+        how = (
+            f"linked {t['linked_after_s']:.1f} s after its start ({t['searches']} searches)"
+            if t["linked"]
+            else "NOT linked: its part of the map is placed by nothing"
+        )
+        say(f"trajectory {t['trajectory']}: {t['nodes']} nodes, {how}")
+    logs = r.get("logs")
+    trajectory = (
+        f"{out / 'trajectory.tum'} (+ scan_poses.tum, the scanner's)"
+        if not logs
+        else f"{out / 'trajectory_K.tum'} for K = 0..{len(logs) - 1} (+ scan_poses_K.tum)"  # type: ignore[arg-type]
+    )
     say(
-        f"map: {out / 'map.yaml'} (+ map.pgm, map.png); trajectory: "
-        f"{out / 'trajectory.tum'} (+ scan_poses.tum, the scanner's); "
+        f"map: {out / 'map.yaml'} (+ map.pgm, map.png); trajectory: {trajectory}; "
         f"report: {out / 'report.json'}"
     )
