@@ -12,7 +12,9 @@ from rich.text import Text
 from surveyor.cli.common import cli_errors, console, make_console, out_folder, say, say_prefixed
 
 if TYPE_CHECKING:
+    from surveyor.sim.config import SimConfig
     from surveyor.sim.simulate import SimResult
+    from surveyor.sim.worlds import World
 
 # The built-in worlds (surveyor.sim.worlds.list_worlds(), which a test compares with this),
 # named here so that `surveyor --help` need not import the simulator.
@@ -73,9 +75,7 @@ def sim(
     """
     from surveyor.core.config import load_config
     from surveyor.core.errors import ConfigError
-    from surveyor.io.ros2_mcap_writer import Ros2McapWriter
     from surveyor.sim.config import SimConfig
-    from surveyor.sim.simulate import simulate
     from surveyor.sim.worlds import get_world
 
     with cli_errors():
@@ -95,16 +95,24 @@ def sim(
         out_folder(out).mkdir(parents=True, exist_ok=True)
         for k in range(robots):
             folder = out if robots == 1 else out / f"robot_{k}"
-            folder.mkdir(parents=True, exist_ok=True)
-            started = time.perf_counter()
-            with (
-                console.status(Text(f"simulating {w.name}...")),
-                Ros2McapWriter(folder / "sim.mcap") as writer,
-            ):
-                result = simulate(w.starting_at(k / robots), cfg, seed=seed + k, sink=writer)
-            elapsed = time.perf_counter() - started
-            _write_outputs(result, folder)
-            _summary(result, folder, elapsed)
+            _simulate_one(w.starting_at(k / robots), cfg, seed + k, folder)
+
+
+def _simulate_one(world: World, cfg: SimConfig, seed: int, folder: Path) -> None:
+    """One robot's run: DIR/sim.mcap and the truth files beside it."""
+    from surveyor.io.ros2_mcap_writer import Ros2McapWriter
+    from surveyor.sim.simulate import simulate
+
+    folder.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    with (
+        console.status(Text(f"simulating {world.name}...")),
+        Ros2McapWriter(folder / "sim.mcap") as writer,
+    ):
+        result = simulate(world, cfg, seed=seed, sink=writer)
+    elapsed = time.perf_counter() - started
+    _write_outputs(result, folder)
+    _summary(result, folder, elapsed)
 
 
 def _flow_yaml(data: object) -> str:
