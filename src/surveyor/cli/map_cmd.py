@@ -72,6 +72,26 @@ SplitOpt = Annotated[
         "odometry across the cuts, start poses unknown (= --set input.split=N).",
     ),
 ]
+AddToOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--add-to",
+        metavar="DIR",
+        help="Add the log(s) to the map of an earlier `surveyor map` folder: its trajectories "
+        "(DIR/state.npz) are held fixed, each log is a new trajectory linked into them; the joint "
+        "map, state and the new trajectories go to -o.",
+    ),
+]
+ResumeOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--resume",
+        metavar="DIR",
+        help="Go on with a run of LOG stopped part way (Ctrl-C, SIGTERM) whose products are in "
+        "DIR: its map is held fixed and the rest of LOG, from the first scan it did not read, "
+        "is mapped into it as a new trajectory; all goes to -o.",
+    ),
+]
 QuietOpt = Annotated[bool, typer.Option("--quiet", help="No progress bar.")]
 NoMcapOpt = Annotated[bool, typer.Option("--no-mcap", help="Do not write run.mcap.")]
 PlainMapOpt = Annotated[
@@ -93,6 +113,8 @@ def register(app: typer.Typer) -> None:
         no_imu: NoImuOpt = False,
         method: MethodOpt = "graph",
         split: SplitOpt = 1,
+        add_to: AddToOpt = None,
+        resume: ResumeOpt = None,
         quiet: QuietOpt = False,
         no_mcap: NoMcapOpt = False,
         plain_map: PlainMapOpt = False,
@@ -117,7 +139,9 @@ def register(app: typer.Typer) -> None:
             if plain_map:
                 overrides.append("output.map_overlays=false")
             logs = [log_input(p) for p in log]
-            result = _run(logs, out, config, overrides, profile, quiet, method)
+            if add_to is not None and resume is not None:
+                raise typer.BadParameter("--add-to and --resume: one or the other")
+            result = _run(logs, out, config, overrides, profile, quiet, method, add_to, resume)
             _summary(result, out)
         if result.report.get("interrupted"):
             raise typer.Exit(130)  # everything of what was read is written, but not the whole log
@@ -131,6 +155,8 @@ def _run(
     profile: str,
     quiet: bool,
     method: str = "graph",
+    add_to: Path | None = None,
+    resume: Path | None = None,
 ) -> MappingResult:
     from surveyor.core.config import load_config
     from surveyor.core.errors import ConfigError
@@ -166,6 +192,8 @@ def _run(
                 method=method,
                 hector=hector,
                 stop=stop,
+                add_to=add_to,
+                resume=resume,
             )
 
 

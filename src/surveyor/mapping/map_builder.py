@@ -31,6 +31,7 @@ from surveyor.mapping.local_trajectory_builder import LocalResult
 from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.map_render import render_grid
 from surveyor.mapping.map_state import FrozenSubmap, MapState
+from surveyor.mapping.pose_graph.frozen_trajectories import add_frozen
 from surveyor.mapping.pose_graph.pose_graph_2d import PoseGraph
 from surveyor.mapping.probability_grid import ProbabilityGrid
 from surveyor.mapping.scan_trajectory import scan_poses_from_nodes
@@ -65,7 +66,12 @@ class MapBuilder(LocalSlamStream):
         inputs: MapInputs,
         progress: ScanProgress | None = None,
         on_phase: PhaseProgress | None = None,
+        frozen: MapState | None = None,
+        hold: bool = True,
     ) -> None:
+        """``frozen``: a saved state (with its node scans) whose trajectories this run's join,
+        held fixed (``hold`` false: optimized with the new ones); the log fed then starts a new
+        trajectory."""
         super().__init__(config, inputs, progress)
         self.on_phase = on_phase
         self.graph = PoseGraph(config.pose_graph)
@@ -75,6 +81,14 @@ class MapBuilder(LocalSlamStream):
         self.scan_hits: list[F64] = []  # every scan's returns, for the refinement
         self.node_scans: list[RangeData] = []
         self._trajectory_start = False  # the next node starts a new trajectory
+        self.frozen_nodes = 0  # the graph's first nodes, loaded from ``frozen``
+        if frozen is not None:
+            if frozen.node_scans is None:
+                raise ValueError("a frozen state needs its node scans")
+            add_frozen(self.graph, frozen, hold)
+            self.node_scans = list(frozen.node_scans)
+            self.frozen_nodes = len(self.node_scans)
+            self._trajectory_start = True
 
     def on_trajectory_start(self) -> None:
         self._trajectory_start = True
@@ -148,11 +162,13 @@ class MapBuilder(LocalSlamStream):
     def _refine(self, graph_poses: F64) -> None:
         # A node's row is the scan at which the newest node changes.
         rows = np.flatnonzero(np.diff(np.asarray(self.scan_last_node), prepend=-1))
+        # This run's scans and nodes (frozen ones stay as they were).
+        new_scans = self.node_scans[self.frozen_nodes :]
         self.refinement = refine_trajectory(
-            graph_poses, self.scan_hits, rows, self.node_scans, self.config.refinement
+            graph_poses, self.scan_hits, rows, new_scans, self.config.refinement
         )
         refined = self.refinement.poses
-        for node, row in zip(self.graph.nodes, rows, strict=True):
+        for node, row in zip(self.graph.nodes[self.frozen_nodes :], rows, strict=True):
             node.global_pose = refined[row].copy()
 
     def _phase(self, name: str) -> None:
@@ -175,6 +191,7 @@ class MapBuilder(LocalSlamStream):
             np.array([n.stamp for n in nodes]),
             np.array([n.local_pose for n in nodes]).reshape(-1, 3),
             np.array([n.global_pose for n in nodes]).reshape(-1, 3),
+            np.array([n.trajectory for n in nodes], np.int64),
         )
 
     def state(self) -> MapState:
@@ -203,6 +220,7 @@ class MapBuilder(LocalSlamStream):
             },
             tracking_frame=self.config.input.tracking_frame,
             node_trajectory=np.array([n.trajectory for n in g.nodes], np.int64),
+            node_scans=list(self.node_scans),
         )
 
     def stats(self) -> dict[str, object]:
@@ -232,7 +250,9 @@ def _trajectory_stats(g: PoseGraph) -> list[dict[str, object]]:
     """Each trajectory: its nodes and, after the first, where it started and when agreeing
     matches linked it into the map (None: never; its part of the map then floats)."""
     counts = Counter(n.trajectory for n in g.nodes)
-    out: list[dict[str, object]] = [{"trajectory": 0, "nodes": counts[0]}]
+    out: list[dict[str, object]] = [
+        {"trajectory": t, "nodes": counts[t], "frozen": True} for t in range(g.frozen_trajectories)
+    ] or [{"trajectory": 0, "nodes": counts[0]}]
     for link in g.links:
         linked = link.linked_node is not None
         out.append(

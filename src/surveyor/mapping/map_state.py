@@ -17,6 +17,7 @@ import numpy as np
 from surveyor.core.arrays import F64
 from surveyor.core.errors import InputError
 from surveyor.mapping.probability_grid import ProbabilityGrid
+from surveyor.sensors.scan_points import RangeData
 
 FORMAT = "surveyor-map-state"
 VERSION = 2
@@ -42,6 +43,8 @@ class MapState:
     constraints: dict[str, np.ndarray] = field(default_factory=dict)
     tracking_frame: str = "base_link"
     node_trajectory: np.ndarray | None = None  # (N,) which trajectory each node is of; None: 0
+    # Each node's whole scan (tracking frame), what the map is rendered from; None: not saved.
+    node_scans: list[RangeData] | None = None
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         s = self.submaps
@@ -88,6 +91,7 @@ class MapState:
             "constraint_relative": _poses(c.get("relative", [])),
             "constraint_weights": np.asarray(c.get("weights", []), np.float64).reshape(-1, 2),
             "constraint_loop_closure": np.asarray(c.get("loop_closure", []), bool),
+            **_scan_arrays(self.node_scans),
         }
 
     @classmethod
@@ -135,7 +139,60 @@ class MapState:
             constraints,
             str(meta.get("tracking_frame", "base_link")),
             a["node_trajectory"].copy() if "node_trajectory" in a else np.zeros(n_node, np.int64),
+            _scans_from(a, n_node, source),
         )
+
+
+SCAN_ARRAYS = (
+    "node_scan_origin",
+    "node_hits_offset",
+    "node_hits",
+    "node_misses_offset",
+    "node_misses",
+)
+
+
+def _scan_arrays(scans: list[RangeData] | None) -> dict[str, np.ndarray]:
+    """The nodes' whole scans as flat arrays (none when not kept)."""
+    if scans is None:
+        return {}
+    hits = [np.asarray(d.hits, np.float32).reshape(-1, 2) for d in scans]
+    misses = [np.asarray(d.misses, np.float32).reshape(-1, 2) for d in scans]
+
+    def offsets(parts: list[np.ndarray]) -> np.ndarray:
+        return np.concatenate([[0], np.cumsum([len(p) for p in parts])]).astype(np.int64)
+
+    def flat(parts: list[np.ndarray]) -> np.ndarray:
+        return np.concatenate(parts) if parts else np.zeros((0, 2), np.float32)
+
+    return {
+        "node_scan_origin": np.array([d.origin for d in scans], np.float64).reshape(-1, 2),
+        "node_hits_offset": offsets(hits),
+        "node_hits": flat(hits),
+        "node_misses_offset": offsets(misses),
+        "node_misses": flat(misses),
+    }
+
+
+def _scans_from(a: dict[str, np.ndarray], n_node: int, source: str) -> list[RangeData] | None:
+    """The nodes' whole scans, when the file has them."""
+    if not all(k in a for k in SCAN_ARRAYS):
+        return None
+    origin, ho, mo = a["node_scan_origin"], a["node_hits_offset"], a["node_misses_offset"]
+    if origin.shape != (n_node, 2) or ho.shape != (n_node + 1,) or mo.shape != (n_node + 1,):
+        raise InputError(source, "node scan arrays do not match the number of nodes")
+    if ho[-1] != len(a["node_hits"]) or mo[-1] != len(a["node_misses"]):
+        raise InputError(source, "node_hits_offset / node_misses_offset do not match their arrays")
+    stamps = a["node_stamp"]
+    return [
+        RangeData(
+            float(stamps[i]),
+            origin[i].copy(),
+            a["node_hits"][ho[i] : ho[i + 1]].astype(np.float64),
+            a["node_misses"][mo[i] : mo[i + 1]].astype(np.float64),
+        )
+        for i in range(n_node)
+    ]
 
 
 def _poses(p: object) -> F64:

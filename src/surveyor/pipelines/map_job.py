@@ -10,21 +10,26 @@ products (:mod:`surveyor.pipelines.products`): ``config.yaml`` as used, ``trajec
 
 from __future__ import annotations
 
+import json
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from surveyor.core import se2
 from surveyor.core.errors import InputError
 from surveyor.core.messages import Imu, LaserScan, Message, Odometry, TransformStamped, WheelState
 from surveyor.core.trajectory import Trajectory
+from surveyor.io.state_file import read_arrays
+from surveyor.io.tum import read_tum
 from surveyor.mapping.local_slam_stream import MapInputs, PhaseProgress, ScanProgress
 from surveyor.mapping.map_builder import MapBuilder, MapResult
 from surveyor.mapping.map_config import MapConfig
+from surveyor.mapping.map_state import MapState
 from surveyor.mapping.scan_input import ScanFilter
 from surveyor.odometry.wheel_params import WheelParams
 from surveyor.pipelines.log_source import LogSource, time_window
@@ -138,10 +143,16 @@ def map_log(
     method: str = "graph",
     hector: HectorOptions | None = None,
     stop: Callable[[], bool] | None = None,
+    add_to: str | Path | None = None,
+    resume: str | Path | None = None,
 ) -> MappingResult:
     """Run SLAM on a log (or several, one trajectory each, into one map) and write the
-    products into ``out_dir``. ``stop()`` true (a signal, say): reading stops there, and what
-    was read is mapped and written as usual, the report saying where it stopped.
+    products into ``out_dir``. ``add_to``: a ``surveyor map`` folder whose saved state the
+    logs' trajectories join (its trajectories held fixed). ``stop()`` true (a signal, say):
+    reading stops there, and what was read is mapped and written as usual, the report saying
+    where it stopped. ``resume``: the folder of such a stopped run of the same log: its state is
+    added to (as ``add_to``) and the log is read on from the first scan after where it stopped,
+    as a new trajectory.
 
     Every ``timeline_every`` scans the run's cost, memory and map size are sampled into the
     report's ``timeline`` (:mod:`surveyor.pipelines.run_timeline`; 0: not recorded).
@@ -156,9 +167,49 @@ def map_log(
         return baseline_map_log(
             paths[0], out_dir, method, config, progress, profile, on_profile, hector
         )
+    skip_until = None
+    if resume is not None:
+        add_to, skip_until = Path(resume), resume_point(Path(resume), paths)
+    frozen = None if add_to is None else load_frozen_state(Path(add_to), Path(out_dir))
     return _map_graph(
-        paths, out_dir, config, progress, profile, on_profile, on_phase, timeline_every, stop
+        paths,
+        out_dir,
+        config,
+        progress,
+        profile,
+        on_profile,
+        on_phase,
+        timeline_every,
+        stop,
+        frozen,
+        skip_until,
+        None if resume is None else Path(resume),
     )
+
+
+def resume_point(folder: Path, paths: list[Path]) -> float:
+    """The stamp of the last scan a stopped run in ``folder`` read, checking it read these."""
+    path = folder / "report.json"
+    try:
+        stopped = json.loads(path.read_text()).get("interrupted")
+    except (OSError, ValueError) as e:
+        raise InputError(str(path), f"no report of a stopped run to resume ({e})") from None
+    if not stopped or stopped.get("last_scan_stamp") is None:
+        raise InputError(str(path), "that run was not stopped part way: nothing to resume")
+    if len(paths) != 1 or Path(stopped["log"]).resolve() != paths[0].resolve():
+        raise InputError(str(paths[0]), f"the stopped run read {stopped['log']}: resume that log")
+    return float(stopped["last_scan_stamp"])
+
+
+def load_frozen_state(folder: Path, out_dir: Path) -> MapState:
+    """The saved state of a ``surveyor map`` folder, to add logs to (``--add-to``)."""
+    path = folder / "state.npz"
+    if out_dir.resolve() == folder.resolve():
+        raise InputError(str(out_dir), "write the joint map to another folder than --add-to's")
+    state = MapState.from_arrays(read_arrays(path), str(path))
+    if state.node_scans is None:
+        raise InputError(str(path), "the state has no node scans (older surveyor): map it again")
+    return state
 
 
 @dataclass
@@ -185,6 +236,9 @@ def _map_graph(
     on_phase: PhaseProgress | None,
     timeline_every: int,
     stop: Callable[[], bool] | None = None,
+    frozen: MapState | None = None,
+    skip_until: float | None = None,
+    resumed_from: Path | None = None,
 ) -> MappingResult:
     """Graph SLAM (``--method graph``); with several logs, one trajectory each, the profile
     chosen from the first."""
@@ -208,6 +262,8 @@ def _map_graph(
                     map_inputs(cfg, src, topics, scan_filter(cfg.sensors)),
                     _on_scan(timeline, progress, src.count(topics.scan)),
                     on_phase,
+                    frozen,
+                    hold=skip_until is None,  # a resumed run's first part is optimized too
                 )
                 timeline.builder = builder
                 builder.trajectory_starts = trajectory_cuts(scan_stamps, cfg.input.split)
@@ -216,7 +272,7 @@ def _map_graph(
                 topics = pick_topics(src, cfg, pick_scan_topic(src, cfg))
                 builder.progress = _on_scan(timeline, progress, src.count(topics.scan))
                 builder.start_log(map_inputs(cfg, src, topics, scan_filter(cfg.sensors)))
-            reads.append(_read(builder, src, cfg, topics, scan_stamps, path, stop))
+            reads.append(_read(builder, src, cfg, topics, scan_stamps, path, stop, skip_until))
     assert builder is not None
     timeline.sample_end()  # every scan matched, before the final phase
     for r, (first, end) in zip(reads, _log_rows(reads, len(builder.scan_stamps)), strict=True):
@@ -224,6 +280,8 @@ def _map_graph(
             raise InputError(str(r.path), f"no usable scans on {r.topics.scan}")
     result = builder.finish()
     timeline.finished()
+    if frozen is not None and resumed_from is not None:  # resumed: the whole log's trajectory
+        result = _with_resumed_part(result, builder, frozen, resumed_from)
     _write_products(products, cfg, builder, result, reads)
     report = _report(reads[0].path, cfg, reads[0].topics, choice, result, 0, 0.0)
     warnings = _log_warnings(reads, result)
@@ -247,11 +305,19 @@ def _read(
     scan_stamps: Any,
     path: Path,
     stop: Callable[[], bool] | None,
+    skip_until: float | None = None,
 ) -> _LogRead:
-    """Every message of one log into the builder, and what reading it gave."""
+    """Every message of one log into the builder (those stamped after ``skip_until`` only,
+    static transforms always), and what reading it gave."""
     first = len(builder.scan_stamps)
     messages = src.stream(cfg.sensors, topics.streamed())
     window = time_window(messages, cfg.input.start, cfg.input.end)
+    if skip_until is not None:
+        window = (
+            (t, m)
+            for t, m in window
+            if getattr(m, "static", False) or float(getattr(m, "stamp", 0.0)) > skip_until
+        )
     kept = ScanKeeper(topics.scan, cfg.output.write_mcap)  # the scans, for run.mcap
     scans_read = feed(builder, kept.wrap(window), topics.scan, stop)
     builder.drain()
@@ -302,6 +368,27 @@ def _interruption(
         "scans_read": last.scans_read,
         "logs_not_read": [str(p) for p in paths[len(reads) :]],
     }
+
+
+def _with_resumed_part(
+    result: MapResult, builder: MapBuilder, state: MapState, folder: Path
+) -> MapResult:
+    """``result`` with the stopped run's scans first (from its trajectory files), each moved
+    as its newest node moved in this run's optimization."""
+    old = state.node_global_pose
+    new = np.array([n.global_pose for n in builder.graph.nodes[: len(old)]]).reshape(-1, 3)
+    parts = []
+    for name, mine in (
+        ("trajectory.tum", result.trajectory),
+        ("scan_poses.tum", result.scan_poses),
+    ):
+        before = read_tum(folder / name)
+        k = np.clip(np.searchsorted(state.node_stamp, before.stamps, side="right") - 1, 0, None)
+        delta = se2.compose(new[k], se2.inverse(old[k]))
+        moved = Trajectory.from_se2(before.stamps, se2.compose(delta, before.se2()))
+        both = np.concatenate([moved.se2(), mine.se2()])
+        parts.append(Trajectory.from_se2(np.concatenate([moved.stamps, mine.stamps]), both))
+    return replace(result, trajectory=parts[0], scan_poses=parts[1], graph_scan_poses=None)
 
 
 def _log_rows(reads: list[_LogRead], total: int) -> list[tuple[int, int]]:

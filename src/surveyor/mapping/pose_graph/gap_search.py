@@ -34,6 +34,7 @@ class GapSearch:
     searches: int = 0  # searches made this way
     count: int = 0  # gaps so far: the agreement group of the matches after the last one
     taken: int = 0  # nodes searched since the last gap
+    first_node: int = 0  # the first node after the last gap
 
     def gap(self, distance: float, rotation_noise: float) -> None:
         """A node after a gap across which ``distance`` m were predicted, the heading with a

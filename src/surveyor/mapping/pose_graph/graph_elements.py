@@ -26,6 +26,7 @@ class Node:
     # And the 1σ heading error per metre of the prediction across that gap (rad/m).
     gap_rotation_noise: float = 0.0
     trajectory: int = 0  # which trajectory of the graph (0: the first)
+    frozen: bool = False  # loaded from a saved state and held fixed
 
 
 @dataclass(slots=True)
@@ -33,6 +34,7 @@ class SubmapEntry:
     submap: Submap
     global_pose: F64
     node_ids: list[int] = field(default_factory=list)
+    frozen: bool = False  # loaded from a saved state and held fixed
 
 
 @dataclass(slots=True)

@@ -109,6 +109,10 @@ class PoseGraph:
         self._ties: list[tuple[int, int]] = []  # (node, submap) loop closures already optimized
         # Trajectories after the first: where each started and when it was linked in.
         self.links: list[TrajectoryLink] = []
+        # The trajectory nodes are added to (after frozen ones, surveyor map --add-to: the
+        # last of those until the next start) and how many frozen ones came first.
+        self.trajectory = 0
+        self.frozen_trajectories = 0
         self._linked_now = False
 
     # --- frames -----------------------------------------------------------------------------
@@ -151,15 +155,16 @@ class PoseGraph:
         step = float(np.hypot(*(local_pose[:2] - prev[:2])))
         self.distances.add_node(step)
         if trajectory_start and self.nodes:
+            self.trajectory += 1
             self.links.append(
-                TrajectoryLink(
-                    len(self.links) + 1, node_id, stamp, searches=self.gap_search.searches
-                )
+                TrajectoryLink(self.trajectory, node_id, stamp, searches=self.gap_search.searches)
             )
             gap_travel, gap_heading_drift = UNKNOWN_TRAVEL, None
         gap_noise = self._gap_noise(max(step, gap_travel), gap_heading_drift) if gap_travel else 0.0
+        if gap_travel:
+            self.gap_search.first_node = node_id
         points = adaptive_voxel_filter(points, o.loop_closure_filter)
-        trajectory = len(self.links)
+        trajectory = self.trajectory
         node = Node(stamp, local_pose.copy(), glob, points, odom, gap_travel, gap_noise, trajectory)
         self.nodes.append(node)
         for sid in submap_ids:
@@ -312,7 +317,7 @@ class PoseGraph:
             # are kept, however high one scores in a window this wide.
             motion = se2.compose(matched, se2.inverse(node.global_pose))
             if self.verify_closure(c, motion, key=("gap", self.gap_search.count)):
-                self._part_linked(nid)
+                self._part_linked(nid, motion)
             return
         if (
             self.options.loop_closure_min_agreeing <= 1
@@ -322,11 +327,19 @@ class PoseGraph:
             return
         self.verify_closure(c, se2.between(node.global_pose, matched))
 
-    def _part_linked(self, nid: int) -> None:
+    def _part_linked(self, nid: int, motion: F64) -> None:
         """Agreeing matches put the part after the last gap (or trajectory start) in place:
-        no more wide searches for it, and a solve before the next node."""
+        it is moved there by their ``motion`` (of the map frame) at once — a few solver steps
+        from metres and radians away need not get there — and solved again before the next
+        node; no more wide searches for it."""
         self.gap_search.left = 0
         self._linked_now = True
+        first = self.gap_search.first_node
+        for n in self.nodes[first:]:
+            n.global_pose = se2.compose(motion, n.global_pose)
+        for e in self.submaps:
+            if e.node_ids and min(e.node_ids) >= first and not e.frozen:
+                e.global_pose = se2.compose(motion, e.global_pose)
         link = self.links[-1] if self.links else None
         if (
             link is not None

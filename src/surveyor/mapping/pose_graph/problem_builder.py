@@ -92,8 +92,9 @@ def build_problem(
             parts_tw.append(np.full(len(both), o.odometry_translation_weight))
             parts_rw.append(np.full(len(both), o.odometry_rotation_weight))
             parts_h.append(np.zeros(len(both)))
-    fixed = np.zeros(len(poses), dtype=bool)
-    if n_sub:
+    # Frozen submaps and nodes (a saved state added to) are held; else the first submap.
+    fixed = np.array([s.frozen for s in submaps] + [n.frozen for n in nodes], dtype=bool)
+    if n_sub and not fixed.any():
         fixed[0] = True
     g = SpaProblem(
         poses,
