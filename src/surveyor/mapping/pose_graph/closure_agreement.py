@@ -3,7 +3,8 @@
 Each candidate says how far the node's estimate is off (its correction). A wrong match in a
 look-alike place gives a random correction within the search window; true matches of nearby
 nodes in one group (by default against the same submap) agree on it. Candidates wait until
-``min_agreeing`` of them agree within the tolerances, and are then accepted together.
+those of ``min_agreeing`` different nodes agree within the tolerances (one scan matched in
+overlapping submaps is one piece of evidence, not several), and are then accepted together.
 """
 
 from __future__ import annotations
@@ -35,7 +36,8 @@ class ClosureAgreement:
             if np.hypot(*(corr[:2] - correction[:2])) <= self.translation
             and abs(se2.wrap_angle(corr[2] - correction[2])) <= self.rotation
         ]
-        if len(agree) + 1 < self.min_agreeing:
+        nodes = {c.node_id, *(pending[k][0].node_id for k in agree)}
+        if len(nodes) < self.min_agreeing:
             pending.append((c, correction))
             return []
         accepted = [pending.pop(k)[0] for k in sorted(agree, reverse=True)]

@@ -94,9 +94,10 @@ class ConstraintBuilder:
         relative_guess: F64,
         full: bool = False,
         window: tuple[float, float] | None = None,
+        min_score: float | None = None,
     ) -> Match | None:
         """Search for ``points`` (tracking frame) near ``relative_guess`` (node in submap frame);
-        ``window`` = (linear, angular) half-widths instead of the matcher's own."""
+        ``window`` = (linear, angular) half-widths, ``min_score`` instead of the options'."""
         self.searched += 1
         matcher = self._matcher(submap_id, submap)
         in_grid = se2.compose(submap.local_pose, relative_guess)
@@ -106,7 +107,8 @@ class ConstraintBuilder:
             lin, ang = window if window is not None else (None, None)
             if lin is not None:
                 self.window_sum += lin
-            res = matcher.match(points, in_grid, self.options.min_score, lin, ang)
+            score = self.options.min_score if min_score is None else min_score
+            res = matcher.match(points, in_grid, score, lin, ang)
         if res is None:
             return None
         refined = self.refiner.match(submap.grid, points, res.pose, prior_pose=res.pose).pose

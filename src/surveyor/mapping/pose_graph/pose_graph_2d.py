@@ -297,7 +297,18 @@ class PoseGraph:
         if after_gap:
             window = self.gap_search.window(*window)
             self.gap_search.searches += 1
-        m = self.builder.match(sid, entry.submap, node.loop_points, guess, window=window)
+        # A window wider than the matcher's own is a search for where the node is at all: the
+        # global localization score applies there (Cartographer's global_localization_min_score).
+        fc = self.options.constraint_builder.fast_correlative
+        wide = window[0] > fc.linear_search_window
+        m = self.builder.match(
+            sid,
+            entry.submap,
+            node.loop_points,
+            guess,
+            window=window,
+            min_score=fc.global_min_score if wide else None,
+        )
         if m is None:
             return
         cb = self.options.constraint_builder
