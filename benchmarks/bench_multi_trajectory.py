@@ -74,6 +74,44 @@ def split_table(data: Path) -> list[str]:
     return rows + ["", _verdict(misses)]
 
 
+def base_error(data: Path) -> float:
+    """The unsplit run's relation error (split_table ran it)."""
+    rel = read_relations(data / "slam2d" / "intel.relations")
+    return float(
+        relation_errors(read_tum(OUT / "intel-split1" / "scan_poses.tum"), rel).trans.mean()
+    )
+
+
+def resume_row(data: Path, base_err: float) -> list[str]:
+    """intel stopped at half its scans (as Ctrl-C would) and resumed with ``--resume``."""
+    from surveyor.pipelines.map_job import map_log
+
+    log, rel = (
+        data / "slam2d" / "intel.sort.bag",
+        read_relations(data / "slam2d" / "intel.relations"),
+    )
+    half = len(read_tum(OUT / "intel-split1" / "scan_poses.tum")) // 2
+    seen = {"scans": 0}
+
+    def progress(done: int, total: int, sec: float) -> None:
+        seen["scans"] = done
+
+    def stop() -> bool:  # true once half the scans were matched
+        return seen["scans"] >= half
+
+    stopped, resumed = OUT / "intel-stopped", OUT / "intel-resumed"
+    map_log(log, stopped, progress=progress, stop=stop)
+    _, wall = run_surveyor("map", str(log), "--resume", str(stopped), "-o", str(resumed), "--quiet")
+    err = float(relation_errors(read_tum(resumed / "scan_poses.tum"), rel).trans.mean())
+    ratio = err / base_err
+    verdict = "met" if ratio <= 1.1 else "missed"
+    return [
+        f"Stopped after {half} scans and resumed (`--resume`): relation error {err:.4f} m, "
+        f"{ratio:.2f}× the uninterrupted run (must ≤ 1.1: {verdict}); the resumed run took "
+        f"{wall:.0f} s.",
+    ]
+
+
 def robots_table() -> list[str]:
     sim = OUT / "robots"
     run_surveyor(
@@ -138,6 +176,8 @@ def main() -> None:
         "matches linked it, and the wide searches made until then.",
         "",
         *split_table(args.data),
+        "",
+        *resume_row(args.data, base_error(args.data)),
         "",
         f"**Two simulated robots** (`surveyor sim office --robots 2 --duration {SIM_SECONDS:g}`, "
         "mapped as `surveyor map robot_0/sim.mcap robot_1/sim.mcap`): ATE of each robot's "

@@ -5,6 +5,7 @@ with the truth under one alignment (a part placed wrong relative to the others w
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -129,3 +130,33 @@ def test_a_truncated_or_hand_edited_state_is_one_clear_error(
     future = dict(arrays, meta=np.frombuffer(json.dumps(meta).encode(), np.uint8))
     with pytest.raises(InputError, match="state version 7"):
         MapState.from_arrays(future, "future.npz")
+
+
+def test_a_log_added_to_a_saved_map_joins_it_held_fixed(
+    robots: Path, mapped_log: LogMapper, tmp_path: Path
+) -> None:
+    """`surveyor map robot_1 --add-to DIR`: DIR's trajectory stays exactly where it was, the
+    new one is linked into it, both agree with the truth under one alignment."""
+    import numpy as np
+
+    first = mapped_log(robots / "robot_0" / "sim.mcap", "--no-mcap")
+    out = tmp_path / "joint"
+    log = robots / "robot_1" / "sim.mcap"
+    args = ["map", str(log), "--add-to", str(first.out), "-o", str(out), "--quiet", "--no-mcap"]
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0, r.output
+    report = json.loads((out / "report.json").read_text())
+    old, new = report["trajectories"]
+    assert old["from_state"] and old["held"] and new["trajectory"] == 1 and new["linked"]
+    before = np.load(first.out / "state.npz")["node_global_pose"]
+    after = np.load(out / "state.npz")["node_global_pose"]
+    assert np.array_equal(after[: len(before)], before)  # held: not moved at all
+    pairs = [
+        (read_tum(first.out / "trajectory.tum"), read_tum(robots / "robot_0" / "ground_truth.tum")),
+        (read_tum(out / "trajectory.tum"), read_tum(robots / "robot_1" / "ground_truth.tum")),
+    ]
+    for err in ate_in_one_frame(pairs):
+        assert err.summary()["ate_mean_m"] < 0.02
+    same = ["map", str(log), "--add-to", str(first.out), "-o", str(first.out), "--quiet"]
+    again = CliRunner().invoke(app, same)
+    assert again.exit_code == 2 and "another folder" in again.output

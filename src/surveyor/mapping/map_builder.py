@@ -250,8 +250,10 @@ def _trajectory_stats(g: PoseGraph) -> list[dict[str, object]]:
     """Each trajectory: its nodes and, after the first, where it started and when agreeing
     matches linked it into the map (None: never; its part of the map then floats)."""
     counts = Counter(n.trajectory for n in g.nodes)
+    held = any(n.frozen for n in g.nodes)  # loaded and held fixed (--add-to), not --resume
     out: list[dict[str, object]] = [
-        {"trajectory": t, "nodes": counts[t], "frozen": True} for t in range(g.frozen_trajectories)
+        {"trajectory": t, "nodes": counts[t], "from_state": True, "held": held}
+        for t in range(g.frozen_trajectories)
     ] or [{"trajectory": 0, "nodes": counts[0]}]
     for link in g.links:
         linked = link.linked_node is not None

@@ -22,6 +22,7 @@ GAP_SUBMAPS_FACTOR = 4  # times max_submaps_per_node searched per node after a g
 # long (m), i.e. in every finished submap and at any heading, and tied to the node before it by
 # an edge of next to no weight.
 UNKNOWN_TRAVEL = 1e4
+START_NODES_FACTOR = 10
 
 
 @dataclass
@@ -40,7 +41,9 @@ class GapSearch:
         """A node after a gap across which ``distance`` m were predicted, the heading with a
         1σ error of ``rotation_noise`` rad per metre."""
         self.rotation_noise = rotation_noise
-        self.left = self.nodes
+        # A trajectory's start may take longer to recognise: searched until linked, for at
+        # most START_NODES_FACTOR times as many nodes.
+        self.left = self.nodes * (START_NODES_FACTOR if distance >= UNKNOWN_TRAVEL else 1)
         self.distance = max(distance, 1.0)
         self.count += 1
         self.taken = 0
