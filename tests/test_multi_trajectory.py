@@ -160,3 +160,25 @@ def test_a_log_added_to_a_saved_map_joins_it_held_fixed(
     same = ["map", str(log), "--add-to", str(first.out), "-o", str(first.out), "--quiet"]
     again = CliRunner().invoke(app, same)
     assert again.exit_code == 2 and "another folder" in again.output
+
+
+def test_a_known_start_pose_needs_no_search(robots: Path, mapped_log: LogMapper) -> None:
+    """Robot 1's start given relative to robot 0's (`--start-pose 1=X,Y,YAW`): linked at its
+    first node with no wide search; measured 0.0019 / 0.0023 m mean under one alignment."""
+    from surveyor.core import se2
+
+    w = get_world("office")
+    rel = se2.between(w.start_pose, w.starting_at(0.5).start_pose)
+    logs = [robots / f"robot_{k}" / "sim.mcap" for k in (0, 1)]
+    pose = ",".join(repr(float(v)) for v in rel)
+    run = mapped_log(logs[0], str(logs[1]), "--start-pose", f"1={pose}", "--no-mcap")
+    link = run.report["trajectories"][1]
+    assert link["linked"] and link["searches"] == 0 and link["linked_at_node"] == 0
+    pairs = [
+        (read_tum(run.out / f"trajectory_{k}.tum"), read_tum(logs[k].parent / "ground_truth.tum"))
+        for k in (0, 1)
+    ]
+    for err in ate_in_one_frame(pairs):
+        assert err.summary()["ate_mean_m"] < 0.02
+    bad = CliRunner().invoke(app, ["map", str(logs[0]), "-o", "x", "--start-pose", "1=2,3"])
+    assert bad.exit_code == 2 and "K=X,Y,YAW" in bad.output

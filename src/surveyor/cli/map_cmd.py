@@ -92,6 +92,16 @@ ResumeOpt = Annotated[
         "is mapped into it as a new trajectory; all goes to -o.",
     ),
 ]
+StartPoseOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--start-pose",
+        metavar="K=X,Y,YAW",
+        help="Trajectory K (the K-th log from 0, or --split part) starts at X,Y,YAW (m, m, "
+        "rad) in the frame of trajectory 0's start, when known; repeat for several (= "
+        "input.start_poses). Unknown starts are searched for.",
+    ),
+]
 QuietOpt = Annotated[bool, typer.Option("--quiet", help="No progress bar.")]
 NoMcapOpt = Annotated[bool, typer.Option("--no-mcap", help="Do not write run.mcap.")]
 PlainMapOpt = Annotated[
@@ -115,6 +125,7 @@ def register(app: typer.Typer) -> None:
         split: SplitOpt = 1,
         add_to: AddToOpt = None,
         resume: ResumeOpt = None,
+        start_pose: StartPoseOpt = None,
         quiet: QuietOpt = False,
         no_mcap: NoMcapOpt = False,
         plain_map: PlainMapOpt = False,
@@ -141,10 +152,25 @@ def register(app: typer.Typer) -> None:
             logs = [log_input(p) for p in log]
             if add_to is not None and resume is not None:
                 raise typer.BadParameter("--add-to and --resume: one or the other")
+            for item in start_pose or []:
+                overrides.append(start_pose_override(item))
             result = _run(logs, out, config, overrides, profile, quiet, method, add_to, resume)
             _summary(result, out)
         if result.report.get("interrupted"):
             raise typer.Exit(130)  # everything of what was read is written, but not the whole log
+
+
+def start_pose_override(item: str) -> str:
+    """``K=X,Y,YAW`` as the ``--set`` of input.start_poses.K (a one-line error otherwise)."""
+    key, _, value = item.partition("=")
+    parts = value.split(",")
+    if not key.strip().isdigit() or len(parts) != 3:
+        raise typer.BadParameter(f"--start-pose {item!r}: expected K=X,Y,YAW, e.g. 1=2.0,0.5,1.57")
+    try:
+        x, y, yaw = (float(p) for p in parts)
+    except ValueError:
+        raise typer.BadParameter(f"--start-pose {item!r}: X,Y,YAW must be numbers") from None
+    return f"input.start_poses.{int(key)}=[{x!r}, {y!r}, {yaw!r}]"
 
 
 def _run(

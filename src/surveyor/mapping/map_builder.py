@@ -93,6 +93,11 @@ class MapBuilder(LocalSlamStream):
     def on_trajectory_start(self) -> None:
         self._trajectory_start = True
 
+    def _start_pose(self) -> np.ndarray | None:
+        """The known start of the trajectory the next node begins (input.start_poses)."""
+        pose = self.config.input.start_poses.get(self.graph.trajectory + 1)
+        return None if pose is None else np.asarray(pose, dtype=np.float64)
+
     def on_local_result(self, res: LocalResult) -> None:
         if self.config.refinement.enabled:
             self.scan_hits.append(res.range_data.hits)
@@ -109,6 +114,7 @@ class MapBuilder(LocalSlamStream):
                 res.gap_travel,
                 res.gap_heading_drift,
                 self._trajectory_start,
+                self._start_pose() if self._trajectory_start else None,
             )
             self._trajectory_start = False
             self.node_scans.append(res.range_data)

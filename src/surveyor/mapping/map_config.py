@@ -56,6 +56,10 @@ class MapInputOptions(BaseModel):
     # SLAM starts afresh at each cut, no odometry across it, the start pose unknown; the pose
     # graph links each part in by a search in every finished submap. 1: one trajectory.
     split: int = Field(1, ge=1)
+    # Where later trajectories (logs after the first, or --split parts) start, when known:
+    # trajectory number → (x, y, yaw) in the frame of the first trajectory's first node. The
+    # others' starts are unknown and searched for.
+    start_poses: dict[int, tuple[float, float, float]] = Field(default_factory=dict)
 
 
 class RangeOptions(BaseModel):

@@ -10,22 +10,18 @@ products (:mod:`surveyor.pipelines.products`): ``config.yaml`` as used, ``trajec
 
 from __future__ import annotations
 
-import json
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from surveyor.core import se2
 from surveyor.core.errors import InputError
 from surveyor.core.messages import Imu, LaserScan, Message, Odometry, TransformStamped, WheelState
 from surveyor.core.trajectory import Trajectory
-from surveyor.io.state_file import read_arrays
-from surveyor.io.tum import read_tum
 from surveyor.mapping.local_slam_stream import MapInputs, PhaseProgress, ScanProgress
 from surveyor.mapping.map_builder import MapBuilder, MapResult
 from surveyor.mapping.map_config import MapConfig
@@ -34,6 +30,7 @@ from surveyor.mapping.scan_input import ScanFilter
 from surveyor.odometry.wheel_params import WheelParams
 from surveyor.pipelines.log_source import LogSource, time_window
 from surveyor.pipelines.map_mcap import ScanKeeper, write_map_views
+from surveyor.pipelines.map_resume import load_frozen_state, resume_point, resumed_result
 from surveyor.pipelines.products import Products
 from surveyor.pipelines.profiles import (
     AUTO,
@@ -187,31 +184,6 @@ def map_log(
     )
 
 
-def resume_point(folder: Path, paths: list[Path]) -> float:
-    """The stamp of the last scan a stopped run in ``folder`` read, checking it read these."""
-    path = folder / "report.json"
-    try:
-        stopped = json.loads(path.read_text()).get("interrupted")
-    except (OSError, ValueError) as e:
-        raise InputError(str(path), f"no report of a stopped run to resume ({e})") from None
-    if not stopped or stopped.get("last_scan_stamp") is None:
-        raise InputError(str(path), "that run was not stopped part way: nothing to resume")
-    if len(paths) != 1 or Path(stopped["log"]).resolve() != paths[0].resolve():
-        raise InputError(str(paths[0]), f"the stopped run read {stopped['log']}: resume that log")
-    return float(stopped["last_scan_stamp"])
-
-
-def load_frozen_state(folder: Path, out_dir: Path) -> MapState:
-    """The saved state of a ``surveyor map`` folder, to add logs to (``--add-to``)."""
-    path = folder / "state.npz"
-    if out_dir.resolve() == folder.resolve():
-        raise InputError(str(out_dir), "write the joint map to another folder than --add-to's")
-    state = MapState.from_arrays(read_arrays(path), str(path))
-    if state.node_scans is None:
-        raise InputError(str(path), "the state has no node scans (older surveyor): map it again")
-    return state
-
-
 @dataclass
 class _LogRead:
     """What reading one log gave, besides the builder's state."""
@@ -281,7 +253,7 @@ def _map_graph(
     result = builder.finish()
     timeline.finished()
     if frozen is not None and resumed_from is not None:  # resumed: the whole log's trajectory
-        result = _with_resumed_part(result, builder, frozen, resumed_from)
+        result = resumed_result(result, builder, frozen, resumed_from)
     _write_products(products, cfg, builder, result, reads)
     report = _report(reads[0].path, cfg, reads[0].topics, choice, result, 0, 0.0)
     warnings = _log_warnings(reads, result)
@@ -368,27 +340,6 @@ def _interruption(
         "scans_read": last.scans_read,
         "logs_not_read": [str(p) for p in paths[len(reads) :]],
     }
-
-
-def _with_resumed_part(
-    result: MapResult, builder: MapBuilder, state: MapState, folder: Path
-) -> MapResult:
-    """``result`` with the stopped run's scans first (from its trajectory files), each moved
-    as its newest node moved in this run's optimization."""
-    old = state.node_global_pose
-    new = np.array([n.global_pose for n in builder.graph.nodes[: len(old)]]).reshape(-1, 3)
-    parts = []
-    for name, mine in (
-        ("trajectory.tum", result.trajectory),
-        ("scan_poses.tum", result.scan_poses),
-    ):
-        before = read_tum(folder / name)
-        k = np.clip(np.searchsorted(state.node_stamp, before.stamps, side="right") - 1, 0, None)
-        delta = se2.compose(new[k], se2.inverse(old[k]))
-        moved = Trajectory.from_se2(before.stamps, se2.compose(delta, before.se2()))
-        both = np.concatenate([moved.se2(), mine.se2()])
-        parts.append(Trajectory.from_se2(np.concatenate([moved.stamps, mine.stamps]), both))
-    return replace(result, trajectory=parts[0], scan_poses=parts[1], graph_scan_poses=None)
 
 
 def _log_rows(reads: list[_LogRead], total: int) -> list[tuple[int, int]]:

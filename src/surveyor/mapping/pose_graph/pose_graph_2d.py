@@ -113,11 +113,14 @@ class PoseGraph:
         # last of those until the next start) and how many frozen ones came first.
         self.trajectory = 0
         self.frozen_trajectories = 0
+        self._local_to_global: F64 | None = None
         self._linked_now = False
 
     # --- frames -----------------------------------------------------------------------------
     def local_to_global(self) -> F64:
         """Transform mapping the local SLAM frame into the global one (from the newest node)."""
+        if self._local_to_global is not None:  # a trajectory starting at a known pose
+            return self._local_to_global
         if not self.nodes:
             return np.zeros(3)
         n = self.nodes[-1]
@@ -144,13 +147,21 @@ class PoseGraph:
         gap_travel: float = 0.0,
         gap_heading_drift: float | None = None,
         trajectory_start: bool = False,
+        start_pose: F64 | None = None,
     ) -> int:
         """A node of the current trajectory; ``trajectory_start``: the first of a new one,
-        whose pose relative to the graph is unknown (searched for everywhere, any heading)."""
+        whose pose relative to the graph is unknown (searched for everywhere, any heading),
+        unless ``start_pose`` gives it: in the frame of the graph's first node."""
         o = self.options
-        glob = se2.compose(self.local_to_global(), local_pose)
+        known = trajectory_start and start_pose is not None and bool(self.nodes)
+        if known:
+            glob = se2.compose(self.nodes[0].global_pose, np.asarray(start_pose, np.float64))
+            self._local_to_global = se2.compose(glob, se2.inverse(local_pose))
+        else:
+            glob = se2.compose(self.local_to_global(), local_pose)
         node_id = len(self.nodes)
         submap_ids = [self._submap_index(s) for s in inserted_into]
+        self._local_to_global = None
         prev = self.nodes[-1].local_pose if self.nodes else local_pose
         step = float(np.hypot(*(local_pose[:2] - prev[:2])))
         self.distances.add_node(step)
@@ -160,9 +171,13 @@ class PoseGraph:
                 TrajectoryLink(self.trajectory, node_id, stamp, searches=self.gap_search.searches)
             )
             gap_travel, gap_heading_drift = UNKNOWN_TRAVEL, None
-        gap_noise = self._gap_noise(max(step, gap_travel), gap_heading_drift) if gap_travel else 0.0
-        if gap_travel:
+        gap_noise = 0.0
+        if gap_travel and not known:  # a known start needs no search
+            gap_noise = self._gap_noise(max(step, gap_travel), gap_heading_drift)
             self.gap_search.first_node = node_id
+        elif known:
+            gap_noise = o.gap_rotation_noise  # the edge to the node before: next to no weight
+            self._tie_to_start(node_id, glob)
         points = adaptive_voxel_filter(points, o.loop_closure_filter)
         trajectory = self.trajectory
         node = Node(stamp, local_pose.copy(), glob, points, odom, gap_travel, gap_noise, trajectory)
@@ -190,6 +205,16 @@ class PoseGraph:
             else:
                 self.optimize()
         return node_id
+
+    def _tie_to_start(self, node_id: int, glob: F64) -> None:
+        """A trajectory started at a known pose: tied to the graph's first submap there, as
+        firmly as a scan to its own submap; it is linked from the start."""
+        first = self.submaps[0]
+        rel = se2.between(first.global_pose, glob)
+        w = (self.options.matcher_translation_weight, self.options.matcher_rotation_weight)
+        self.constraints.append(Constraint(0, node_id, rel, *w, False))
+        link = self.links[-1]
+        link.linked_node, link.linked_stamp, link.searches = node_id, link.start_stamp, 0
 
     def _gap_noise(self, distance: float, heading_drift: float | None) -> float:
         """The heading's 1σ per metre across a gap (see the options), and the search after it."""
