@@ -104,3 +104,15 @@ def test_the_heading_noise_across_a_gap_is_the_measured_odometry_drift() -> None
         noise, [0.0, np.radians(2.3), o.gap_min_rotation_noise, o.gap_rotation_noise]
     )
     assert g.gap_search.rotation_noise == o.gap_rotation_noise  # the last gap's
+
+
+def test_the_longest_odometry_silence_inside_a_stretch() -> None:
+    from surveyor.odometry.odometry_buffer import OdometryBuffer
+
+    buf = OdometryBuffer()
+    for t in [*range(0, 6), *range(20, 26)]:
+        buf.add(float(t), np.zeros(3))
+    assert buf.longest_silence(2.0, 22.0) == 15.0  # 5 s → 20 s
+    assert buf.longest_silence(30.0, 40.0) == 10.0  # nothing recorded in it at all
+    buf.time_offset = 1.0  # stamps as used: 1..6 and 21..26
+    assert buf.longest_silence(2.0, 22.0) == 15.0 and buf.longest_silence(0.0, 3.0) == 1.0

@@ -23,7 +23,11 @@ from surveyor.core.arrays import F64
 from surveyor.core.messages import Imu, LaserScan, Odometry, TransformStamped, WheelState
 from surveyor.mapping.gravity_alignment import GravityEstimator
 from surveyor.mapping.imu_rotation import GyroYaw
-from surveyor.mapping.local_trajectory_builder import LocalResult, LocalTrajectoryBuilder
+from surveyor.mapping.local_trajectory_builder import (
+    LocalMatchers,
+    LocalResult,
+    LocalTrajectoryBuilder,
+)
 from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.odometry_input import OdometryInput
 from surveyor.mapping.odometry_lag import OdometryLagTracker
@@ -96,15 +100,9 @@ class LocalSlamStream:
             r.missing_data_ray_length,
             inputs.scan_filter,
         )
-        buffer = self.odometry.buffer if self.odometry is not None else None
         old = getattr(self, "local", None)
-        self.local = LocalTrajectoryBuilder(
-            config.local_slam,
-            PoseExtrapolator(buffer, calibration=calibration),
-            gravity=self.gravity,
-            matchers=None if old is None else old.matchers,
-            imu_rotation=self.gyro,
-        )
+        self.local = self._fresh_local(calibration, None if old is None else old.matchers)
+        buffer = self.odometry.buffer if self.odometry is not None else None
         self.lag_tracker: OdometryLagTracker | None = None
         if buffer is not None:
             if c.odometry_time_offset == "auto":
@@ -190,16 +188,21 @@ class LocalSlamStream:
         old = self.local
         old.submaps.restart()  # its submaps are finished: the new trajectory searches them
         self._past_locals.append(old)
+        self.local = self._fresh_local(old.extrapolator.calibration, old.matchers)
+        self.on_trajectory_start()
+
+    def _fresh_local(
+        self, calibration: OdometryCalibration | None, matchers: LocalMatchers | None
+    ) -> LocalTrajectoryBuilder:
+        """Local SLAM from scratch over this log's odometry and IMU (``matchers`` reused)."""
         buffer = self.odometry.buffer if self.odometry is not None else None
-        extrapolator = PoseExtrapolator(buffer, calibration=old.extrapolator.calibration)
-        self.local = LocalTrajectoryBuilder(
+        return LocalTrajectoryBuilder(
             self.config.local_slam,
-            extrapolator,
+            PoseExtrapolator(buffer, calibration=calibration),
             gravity=self.gravity,
-            matchers=old.matchers,
+            matchers=matchers,
             imu_rotation=self.gyro,
         )
-        self.on_trajectory_start()
 
     def on_trajectory_start(self) -> None:
         """A new trajectory starts with the next scan (the subclass's)."""

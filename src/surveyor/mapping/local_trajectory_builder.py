@@ -306,7 +306,8 @@ class LocalTrajectoryBuilder:
         )
 
     def _odometry_silence(self, stamp: float) -> float:
-        if self._last_match is None:
+        """Longest odometry silence since the last match; only asked where a gap may be."""
+        if self._last_match is None or stamp - self._last_match[0] < self.options.gap_seconds:
             return 0.0
         return self.extrapolator.odometry_silence(self._last_match[0], stamp)
 

@@ -183,15 +183,13 @@ def _scans_from(a: dict[str, np.ndarray], n_node: int, source: str) -> list[Rang
         raise InputError(source, "node scan arrays do not match the number of nodes")
     if ho[-1] != len(a["node_hits"]) or mo[-1] != len(a["node_misses"]):
         raise InputError(source, "node_hits_offset / node_misses_offset do not match their arrays")
-    stamps = a["node_stamp"]
+    if n_node == 0:
+        return []
+    hits = np.split(a["node_hits"].astype(np.float64), ho[1:-1])
+    misses = np.split(a["node_misses"].astype(np.float64), mo[1:-1])
     return [
-        RangeData(
-            float(stamps[i]),
-            origin[i].copy(),
-            a["node_hits"][ho[i] : ho[i + 1]].astype(np.float64),
-            a["node_misses"][mo[i] : mo[i + 1]].astype(np.float64),
-        )
-        for i in range(n_node)
+        RangeData(float(t), o.copy(), h, m)
+        for t, o, h, m in zip(a["node_stamp"], origin, hits, misses, strict=True)
     ]
 
 

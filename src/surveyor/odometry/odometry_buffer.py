@@ -54,9 +54,10 @@ class OdometryBuffer:
     def longest_silence(self, t0: float, t1: float) -> float:
         """Seconds of the longest stretch between samples (or an end of the buffer) inside
         ``[t0, t1]`` (stamps as used, time offset applied): how much of it odometry missed."""
-        t = self._t[: self._n] + self.time_offset
-        inside = t[(t > t0) & (t < t1)]
-        edges = np.concatenate([[t0], inside, [t1]])
+        t = self._t[: self._n]
+        lo, hi = np.searchsorted(t, [t0 - self.time_offset, t1 - self.time_offset], side="right")
+        inside = t[lo:hi] + self.time_offset
+        edges = np.concatenate([[t0], inside[inside < t1], [t1]])
         return float(np.max(np.diff(edges)))
 
     def raw(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

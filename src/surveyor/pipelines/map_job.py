@@ -240,8 +240,8 @@ def _map_graph(
                 timeline.builder = builder
                 builder.trajectory_starts = trajectory_cuts(scan_stamps, cfg.input.split)
             else:
-                scan_stamps = src.stamps(pick_scan_topic(src, cfg))
-                topics = pick_topics(src, cfg, pick_scan_topic(src, cfg))
+                scan = pick_scan_topic(src, cfg)
+                scan_stamps, topics = src.stamps(scan), pick_topics(src, cfg, scan)
                 builder.progress = _on_scan(timeline, progress, src.count(topics.scan))
                 builder.start_log(map_inputs(cfg, src, topics, scan_filter(cfg.sensors)))
             reads.append(_read(builder, src, cfg, topics, scan_stamps, path, stop, skip_until))
@@ -255,16 +255,14 @@ def _map_graph(
     if frozen is not None and resumed_from is not None:  # resumed: the whole log's trajectory
         result = resumed_result(result, builder, frozen, resumed_from)
     _write_products(products, cfg, builder, result, reads)
-    report = _report(reads[0].path, cfg, reads[0].topics, choice, result, 0, 0.0)
+    scans_read, wall = sum(r.scans_read for r in reads), time.perf_counter() - wall0
+    report = _report(reads[0].path, cfg, reads[0].topics, choice, result, scans_read, wall)
     warnings = _log_warnings(reads, result)
     summary = _read_summary(reads, warnings, result.skipped)
     report.update(summary, timeline=timeline.to_report())
     report["interrupted"] = _interruption(paths, reads, builder, stop)
     report["scan_stamp_burst_fraction"] = stamps.burst_fraction
     report["scan_spacing"] = None if stamps.spacing is None else asdict(stamps.spacing)
-    wall = time.perf_counter() - wall0
-    log_seconds = float(report["log_seconds"])
-    report.update(wall_seconds=wall, real_time_factor=log_seconds / wall if wall > 0 else None)
     products.report(report)
     return MappingResult(result.trajectory, report, warnings, choice)
 
@@ -307,8 +305,8 @@ def _write_products(
     """Trajectories (one pair of files per log when there are several), map, views, state."""
     if len(reads) == 1:
         products.trajectory(result.trajectory, "trajectory.tum")
-        # The scanner's own poses: what benchmarks built from laser poses (the Freiburg
-        # relations, CARMEN's FLASER poses) measure; differs from trajectory.tum by the mount.
+        # The scanner's own poses: what ground truth given as laser poses (relations files,
+        # CARMEN's FLASER lines) measures; differs from trajectory.tum by the mount.
         products.trajectory(result.scan_poses, "scan_poses.tum")
         if result.graph_scan_poses is not None:  # what the refinement started from
             products.trajectory(result.graph_scan_poses, "scan_poses_graph.tum")
@@ -368,7 +366,6 @@ def _read_summary(
     for r in reads:
         skipped.update(r.read_report.skipped)
     out: dict[str, Any] = {
-        "scans_read": sum(r.scans_read for r in reads),
         "messages_skipped": dict(skipped),
         "problems": [p for r in reads for p in r.read_report.problems][:20],
         "read_loss": "; ".join(r.loss for r in reads if r.loss),

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from surveyor.mapping.map_state import MapState
-from surveyor.mapping.pose_graph.graph_elements import Constraint, Node, SubmapEntry
+from surveyor.mapping.pose_graph.graph_elements import Constraint, Node
 from surveyor.mapping.pose_graph.pose_graph_2d import PoseGraph
 from surveyor.mapping.submaps import Submap
 
@@ -24,9 +24,7 @@ def add_frozen(graph: PoseGraph, state: MapState, hold: bool = True) -> None:
     for k, fs in enumerate(state.submaps):
         sub = Submap(fs.local_pose[:2], fs.grid, index=k)
         sub.finished = True  # grids were saved cropped
-        graph.submaps.append(SubmapEntry(sub, fs.global_pose.copy(), frozen=hold))
-        graph._submap_ids[id(sub)] = k
-        graph._finished_checked.add(k)  # its old nodes were searched in the run that made it
+        graph.add_saved_submap(sub, fs.global_pose, hold)
     n = len(state.node_stamp)
     traj = np.zeros(n, np.int64) if state.node_trajectory is None else state.node_trajectory
     local = state.node_local_pose

@@ -113,26 +113,32 @@ class PoseGraph:
         # last of those until the next start) and how many frozen ones came first.
         self.trajectory = 0
         self.frozen_trajectories = 0
-        self._local_to_global: F64 | None = None
         self._linked_now = False
 
     # --- frames -----------------------------------------------------------------------------
     def local_to_global(self) -> F64:
         """Transform mapping the local SLAM frame into the global one (from the newest node)."""
-        if self._local_to_global is not None:  # a trajectory starting at a known pose
-            return self._local_to_global
         if not self.nodes:
             return np.zeros(3)
         n = self.nodes[-1]
         return se2.compose(n.global_pose, se2.inverse(n.local_pose))
 
-    def _submap_index(self, submap: Submap) -> int:
+    def add_saved_submap(self, submap: Submap, global_pose: F64, held: bool) -> int:
+        """A finished submap of a saved state (its old nodes were searched against it in the
+        run that made it); ``held``: fixed in every solve."""
+        idx = len(self.submaps)
+        self._submap_ids[id(submap)] = idx
+        self.submaps.append(SubmapEntry(submap, global_pose.copy(), frozen=held))
+        self._finished_checked.add(idx)
+        return idx
+
+    def _submap_index(self, submap: Submap, local_to_global: F64) -> int:
         key = id(submap)
         idx = self._submap_ids.get(key)
         if idx is None:
             idx = len(self.submaps)
             self._submap_ids[key] = idx
-            glob = se2.compose(self.local_to_global(), submap.local_pose)
+            glob = se2.compose(local_to_global, submap.local_pose)
             self.submaps.append(SubmapEntry(submap, glob))
         return idx
 
@@ -156,12 +162,12 @@ class PoseGraph:
         known = trajectory_start and start_pose is not None and bool(self.nodes)
         if known:
             glob = se2.compose(self.nodes[0].global_pose, np.asarray(start_pose, np.float64))
-            self._local_to_global = se2.compose(glob, se2.inverse(local_pose))
+            to_global = se2.compose(glob, se2.inverse(local_pose))
         else:
-            glob = se2.compose(self.local_to_global(), local_pose)
+            to_global = self.local_to_global()
+            glob = se2.compose(to_global, local_pose)
         node_id = len(self.nodes)
-        submap_ids = [self._submap_index(s) for s in inserted_into]
-        self._local_to_global = None
+        submap_ids = [self._submap_index(s, to_global) for s in inserted_into]
         prev = self.nodes[-1].local_pose if self.nodes else local_pose
         step = float(np.hypot(*(local_pose[:2] - prev[:2])))
         self.distances.add_node(step)
@@ -377,11 +383,7 @@ class PoseGraph:
             if e.node_ids and min(e.node_ids) >= first and not e.frozen:
                 e.global_pose = se2.compose(motion, e.global_pose)
         link = self.links[-1] if self.links else None
-        if (
-            link is not None
-            and link.linked_node is None
-            and self.nodes[nid].trajectory == link.trajectory
-        ):
+        if link and link.linked_node is None and self.nodes[nid].trajectory == link.trajectory:
             link.linked_node = nid
             link.linked_stamp = self.nodes[nid].stamp
             link.searches = self.gap_search.searches - link.searches
