@@ -18,7 +18,7 @@ import numpy as np
 from surveyor.mapping3d.adaptive_threshold import AdaptiveThreshold
 from surveyor.mapping3d.deskew import deskew
 from surveyor.mapping3d.lidar_odometry_options import LidarOdometryOptions
-from surveyor.mapping3d.registration import align_points_to_map
+from surveyor.mapping3d.registration import RegistrationResult, align_points_to_map
 from surveyor.mapping3d.se3_kernels import scale_motion, so3_exp
 from surveyor.mapping3d.voxel_downsample import voxel_downsample
 from surveyor.mapping3d.voxel_hash_map import VoxelHashMap
@@ -117,14 +117,13 @@ class LidarOdometry:
                 prediction[:3, :3] = leveling_rotation(gravity)
         sigma = o.fixed_threshold or self.threshold.value
         max_dist = o.correspondence_factor * sigma
-        result = align_points_to_map(
-            source, self.local_map, prediction, max_dist,
-            (o.kernel_factor * sigma) ** 2, o.max_iterations, o.convergence,
-        )  # fmt: skip
+        result = self._register(source, prediction, sigma)
         pose = result.pose
-        self.threshold.update(
-            prediction, pose, _motion_reach(np.linalg.solve(self.last_pose, pose), o.max_range)
-        )
+        moved = np.linalg.solve(self.last_pose, pose)
+        if self.poses and self._will_deskew(times):  # the map gets the sweep deskewed anew
+            frame = self._deskewed(pts, times, moved, stamp)
+            frame = voxel_downsample(frame, o.voxel * o.frame_voxel_factor)
+        self.threshold.update(prediction, pose, _motion_reach(moved, o.max_range))
         self._advance(pose, stamp)
         self.local_map.update(frame @ pose[:3, :3].T + pose[:3, 3], pose[:3, 3], o.radius)
         self.last_frame = frame
@@ -137,6 +136,30 @@ class LidarOdometry:
             )
         )  # fmt: skip
         return pose.copy()
+
+    def _register(self, source: np.ndarray, guess: np.ndarray, sigma: float) -> RegistrationResult:
+        """ICP at σ; when too few points pair up (the prediction was far off, e.g. a sudden
+        turn), once more from a wide threshold, refined at σ, kept if more points pair up."""
+        o = self.options
+
+        def icp(start: np.ndarray, s: float) -> RegistrationResult:
+            return align_points_to_map(
+                source, self.local_map, start, o.correspondence_factor * s,
+                (o.kernel_factor * s) ** 2, o.max_iterations, o.convergence,
+            )  # fmt: skip
+
+        result = icp(guess, sigma)
+        wide = max(sigma, o.initial_threshold)
+        if self.local_map.empty or result.correspondences >= o.recovery_inliers * len(source):
+            return result
+        if wide <= sigma:
+            return result
+        coarse = icp(guess, wide)
+        fine = icp(coarse.pose, sigma)
+        if fine.correspondences <= result.correspondences:
+            return result
+        iterations = result.iterations + coarse.iterations + fine.iterations
+        return RegistrationResult(fine.pose, iterations, fine.correspondences, fine.converged)
 
     def _in_range(
         self, points: np.ndarray, times: np.ndarray | None
@@ -169,13 +192,16 @@ class LidarOdometry:
     def _deskewed(
         self, pts: np.ndarray, times: np.ndarray | None, delta: np.ndarray, stamp: float | None
     ) -> np.ndarray:
-        if not self.options.deskew or times is None or len(times) == 0 or not self.poses:
+        if not self.poses or not self._will_deskew(times):
             return pts
         sweep = delta
         span = float(times.max() - times.min())
         if stamp is not None and self._stamp is not None and stamp > self._stamp and span > 0:
             sweep = scale_motion(delta, span / (stamp - self._stamp))  # a sweep's worth of motion
         return deskew(pts, times, sweep)
+
+    def _will_deskew(self, times: np.ndarray | None) -> bool:
+        return self.options.deskew and times is not None and len(times) > 0
 
     def _advance(self, pose: np.ndarray, stamp: float | None) -> None:
         if self.poses:

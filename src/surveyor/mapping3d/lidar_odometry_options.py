@@ -91,6 +91,16 @@ class LidarOdometryOptions(BaseModel):
         "only the closest pairs.",
     )
 
+    recovery_inliers: float = Field(
+        0.75,
+        ge=0.0,
+        le=1.0,
+        description="When fewer than this fraction of the registered points find a pair, the "
+        "prediction was likely far off (a sudden turn): ICP runs again from a threshold of "
+        "initial_threshold, then refines at σ, and the result pairing more points is kept. "
+        "0 never retries (KISS-ICP's behaviour); on KITTI over 95 % pair up.",
+    )
+
     @model_validator(mode="after")
     def _derive_sizes(self) -> Self:
         if self.voxel_size is None:
