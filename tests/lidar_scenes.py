@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from surveyor.mapping3d.se3_kernels import se3_exp
+from surveyor.mapping3d.se3_kernels import se3_exp, se3_log
 
 
 def street(rng: np.random.Generator, n_ground: int = 30000, n_pole: int = 200) -> np.ndarray:
@@ -58,7 +58,7 @@ def sweep(
     pick = near & (rng.random(len(world)) < keep)
     local, pw = local[pick], world[pick]
     frac = (np.arctan2(local[:, 1], local[:, 0]) + np.pi) / (2 * np.pi)
-    xi = _log(sweep_motion)
+    xi = se3_log(np.ascontiguousarray(sweep_motion, dtype=np.float64))
     out = np.empty_like(pw)
     for b in range(64):  # poses per 1/64 of the sweep: fine enough for the distortion
         sel = (frac >= b / 64) & (frac < (b + 1) / 64)
@@ -67,12 +67,6 @@ def sweep(
     frac = (np.floor(frac * 64) + 0.5) / 64
     out += rng.normal(0, noise, out.shape)
     return out, frac * duration
-
-
-def _log(m: np.ndarray) -> np.ndarray:
-    from surveyor.mapping3d.se3_kernels import se3_log
-
-    return se3_log(np.ascontiguousarray(m))
 
 
 def motion(forward: float, yaw_deg: float, up: float = 0.0) -> np.ndarray:

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from scipy.spatial import cKDTree
 
 from surveyor.mapping3d.deskew import deskew, sweep_fractions
-from surveyor.mapping3d.se3_kernels import se3_exp
+from surveyor.mapping3d.se3_kernels import scale_motion, se3_exp
 from tests.lidar_scenes import motion, street, sweep
 
 WORLD = street(np.random.default_rng(0))
@@ -27,8 +27,6 @@ def test_a_sweep_under_fast_motion_comes_out_straight() -> None:
     pts, times = sweep(WORLD, pose, moved, rng, noise=0.0)
     span = times.max() - times.min()
     # the sweep's motion over its own (measured) span, as LidarOdometry passes it
-    from surveyor.mapping3d.se3_kernels import scale_motion
-
     fixed = deskew(pts, times, scale_motion(moved, span / 0.1))
     raw_err, err = _offsets(pts, pose), _offsets(fixed, pose)
     assert np.median(raw_err) > 0.1  # the distortion is real

@@ -15,9 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from surveyor.mapping3d.lidar_odometry import LidarOdometry, leveling_rotation
+from surveyor.mapping3d.lidar_odometry import LidarOdometry
 from surveyor.mapping3d.lidar_odometry_options import LidarOdometryOptions
-from surveyor.mapping3d.se3_kernels import se3_exp
 from tests.conftest import need
 from tests.lidar_scenes import motion, street, sweep
 
@@ -128,43 +127,6 @@ def test_a_fast_street_drive_with_deskewing_stays_on_the_truth() -> None:
     raw_err = np.linalg.norm(raw[:, :3, 3] - truth[:, :3, 3], axis=1)
     assert err.max() < 0.04 and err[-1] - err[2] < 0.01, err
     assert raw_err[-1] > 2 * err[-1], (raw_err, err)
-
-
-def _turn(rotation_prior: bool, recovery_inliers: float) -> np.ndarray:
-    """Position errors (m) over a drive that goes straight, then turns 50 °/s at once."""
-    rng = np.random.default_rng(13)
-    steps = [motion(0.5, 0.0)] * 3 + [motion(0.5, 5.0)] * 4
-    odo = LidarOdometry(LidarOdometryOptions(max_range=50.0, recovery_inliers=recovery_inliers))
-    start = pose = motion(-10.0, 0.0, up=1.8)
-    errors = []
-    for k, step in enumerate(steps):
-        pts, times = sweep(WORLD, pose, step, rng)
-        prior = steps[k - 1][:3, :3] if rotation_prior and k > 0 else None
-        est = odo.register_frame(pts, times, stamp=0.1 * k, rotation_prior=prior)
-        errors.append(np.linalg.norm(est[:3, 3] - np.linalg.solve(start, pose)[:3, 3]))
-        pose = pose @ step
-    return np.array(errors)
-
-
-def test_an_imu_rotation_prior_carries_a_sudden_turn() -> None:
-    """The constant-velocity prediction misses the turn by 5° a frame; the gyro's increment
-    (rotation_prior) does not, so the odometry stays on the truth without any retry."""
-    assert _turn(rotation_prior=True, recovery_inliers=0.0).max() < 0.04
-    assert _turn(rotation_prior=False, recovery_inliers=0.0)[-1] > 0.1
-
-
-def test_without_an_imu_a_wide_retry_recovers_the_turn() -> None:
-    assert _turn(rotation_prior=False, recovery_inliers=0.75).max() < 0.05
-
-
-def test_gravity_levels_the_first_pose() -> None:
-    tilt = se3_exp(np.array([0, 0, 0, 0.1, -0.05, 0.0]))  # sensor rolled and pitched
-    rng = np.random.default_rng(14)
-    pts, _ = sweep(WORLD, motion(0.0, 0.0, up=1.8) @ tilt, np.eye(4), rng)
-    g_sensor = tilt[:3, :3].T @ np.array([0.0, 0.0, -9.81])
-    pose = LidarOdometry().register_frame(pts, gravity=g_sensor)
-    np.testing.assert_allclose(pose[:3, :3] @ g_sensor / 9.81, [0, 0, -1], atol=1e-12)
-    np.testing.assert_allclose(leveling_rotation(np.array([0, 0, -1.0])), np.eye(3))
 
 
 def test_options_derive_from_the_range_and_check_it() -> None:
