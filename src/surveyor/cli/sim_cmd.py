@@ -10,6 +10,7 @@ import typer
 from rich.text import Text
 
 from surveyor.cli.common import cli_errors, console, make_console, out_folder, say, say_prefixed
+from surveyor.cli.sim3d_cmd import WORLD_NAMES_3D
 
 if TYPE_CHECKING:
     from surveyor.sim.config import SimConfig
@@ -25,7 +26,9 @@ out_console = make_console()
 
 def sim(
     world: str = typer.Argument(
-        ..., metavar="WORLD", help=f"built-in world: {', '.join(WORLD_NAMES)}"
+        ...,
+        metavar="WORLD",
+        help=f"built-in world: {', '.join(WORLD_NAMES)}; 3D: {', '.join(WORLD_NAMES_3D)}",
     ),
     out: Path = typer.Option(..., "-o", "--out", metavar="DIR", help="output folder"),
     seed: int = typer.Option(0, "--seed", metavar="N", help="random seed: same seed, same log"),
@@ -72,6 +75,11 @@ def sim(
     obstacles.yaml lists the polygons of the obstacles the LiDAR saw that the world (hence a
     map of a run without them) does not have. An Ackermann robot drives the world's car route
     where it has one (office).
+
+    3D worlds (terrain) write DIR/sim.mcap with /points, /scan_tilted, /imu and /tf_static,
+    DIR/ground_truth.tum (the LiDAR at each sweep), DIR/ground_truth_base_link.tum,
+    DIR/labels.npz (per-point ground 0 / obstacle 1, one array per /points message),
+    DIR/occupancy.npz (true occupied voxels) and DIR/sim_config.yaml (Sim3dConfig sections).
     """
     from surveyor.core.config import load_config
     from surveyor.core.errors import ConfigError
@@ -79,6 +87,13 @@ def sim(
     from surveyor.sim.worlds import get_world
 
     with cli_errors():
+        if world in WORLD_NAMES_3D:
+            _check_3d_options(obstacles, people, kidnap_at, robots)
+            from surveyor.cli.sim3d_cmd import run_terrain
+
+            sets = list(overrides) + ([f"duration={duration}"] if duration is not None else [])
+            run_terrain(world, config, sets, seed, out)
+            return
         sets = list(overrides)
         for key, value in [
             ("duration", duration),
@@ -96,6 +111,25 @@ def sim(
         for k in range(robots):
             folder = out if robots == 1 else out / f"robot_{k}"
             _simulate_one(w.starting_at(k / robots), cfg, seed + k, folder)
+
+
+def _check_3d_options(
+    obstacles: int | None, people: int | None, kidnap_at: float | None, robots: int
+) -> None:
+    from surveyor.core.errors import ConfigError
+
+    given = [
+        name
+        for name, value in [
+            ("--obstacles", obstacles),
+            ("--people", people),
+            ("--kidnap-at", kidnap_at),
+            ("--robots", None if robots == 1 else robots),
+        ]
+        if value is not None
+    ]
+    if given:
+        raise ConfigError(f"{', '.join(given)}: not offered in the 3D worlds")
 
 
 def _simulate_one(world: World, cfg: SimConfig, seed: int, folder: Path) -> None:
@@ -195,4 +229,4 @@ def _print_extras(result: SimResult) -> None:
 
 
 def register(app: typer.Typer) -> None:
-    app.command("sim", help="Simulate a robot in a 2D world; write MCAP + ground truth.")(sim)
+    app.command("sim", help="Simulate a robot in a 2D or 3D world; write MCAP + ground truth.")(sim)
