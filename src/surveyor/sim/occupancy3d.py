@@ -47,64 +47,107 @@ def voxel_keys(points: F64, resolution: float) -> I64:
     return unpack_keys(np.unique(pack_keys(keys.astype(np.int64))))
 
 
-def _in_bounds(p: F64, bounds: Bounds) -> F64:
-    lo, hi = np.asarray(bounds[0]), np.asarray(bounds[1])
-    return p[np.all((p >= lo) & (p <= hi), axis=1)]
+def _ground_keys(world: TerrainWorld, resolution: float, bounds: Bounds) -> I64:
+    """Voxels the ground surface passes through where no obstacle stands on it.
 
-
-def _ground_samples(world: TerrainWorld, step: float, bounds: Bounds) -> F64:
+    The ground is cut into squares a quarter voxel wide, aligned with the voxel grid and with
+    the heightfield cells when the heightfield spacing is a multiple of it (the built-in
+    worlds): over such a square the surface is continuous and at most two planes split along
+    the square's diagonal, so it takes every height between its lowest and highest corner and
+    no other. Each square adds that vertical run of voxels of its column.
+    """
+    step = resolution / 4
     (x0, y0, _), (x1, y1, _) = bounds
-    xs = np.arange(x0, x1 + 1e-9, step)
-    ys = np.arange(y0, y1 + 1e-9, step)
-    xx, yy = (a.reshape(-1) for a in np.meshgrid(xs, ys))
-    p = np.column_stack([xx, yy, world.height_at(xx, yy)])
-    return p[~world.inside_obstacle(p, margin=1e-6)]
+    i0, i1 = int(np.floor(x0 / step)), int(np.ceil(x1 / step))
+    j0, j1 = int(np.floor(y0 / step)), int(np.ceil(y1 / step))
+    xs, ys = step * np.arange(i0, i1 + 1), step * np.arange(j0, j1 + 1)
+    xx, yy = np.meshgrid(xs, ys)
+    h = world.height_at(xx, yy)
+    corners = np.stack([h[:-1, :-1], h[:-1, 1:], h[1:, :-1], h[1:, 1:]])
+    lo, hi = corners.min(axis=0).ravel(), corners.max(axis=0).ravel()
+    cx, cy = (a.ravel() for a in np.meshgrid(xs[:-1] + step / 2, ys[:-1] + step / 2))
+    free = ~world.inside_obstacle(np.column_stack([cx, cy, (lo + hi) / 2]), margin=1e-6)
+    xy = np.column_stack([cx, cy])[free]
+    return _columns(xy, lo[free], hi[free], resolution)
 
 
-def _box_samples(box: F64, step: float) -> F64:
-    cx, cy, hx, hy, yaw, z0, z1, _ = box
-    zs = np.arange(z0, z1 + 1e-9, step)
-    us = np.append(np.arange(-hx, hx, step), hx)
-    vs = np.append(np.arange(-hy, hy, step), hy)
-    faces = []
-    for side in (-hx, hx):
-        v, z = np.meshgrid(vs, zs)
-        faces.append(np.column_stack([np.full(v.size, side), v.ravel(), z.ravel()]))
-    for side in (-hy, hy):
-        u, z = np.meshgrid(us, zs)
-        faces.append(np.column_stack([u.ravel(), np.full(u.size, side), z.ravel()]))
-    u, v = np.meshgrid(us, vs)
-    faces.append(np.column_stack([u.ravel(), v.ravel(), np.full(u.size, z1)]))
-    local = np.vstack(faces)
+def _columns(xy: F64, z_lo: F64, z_hi: F64, resolution: float) -> I64:
+    """Keys of the vertical segments from ``z_lo`` to ``z_hi`` above each point ``xy``."""
+    keep = z_hi >= z_lo
+    xy, z_lo, z_hi = xy[keep], z_lo[keep], z_hi[keep]
+    k_lo = np.floor(z_lo / resolution).astype(np.int64)
+    n = np.floor(z_hi / resolution).astype(np.int64) - k_lo + 1
+    cols = np.repeat(np.floor(xy / resolution).astype(np.int64), n, axis=0)
+    first = np.repeat(np.cumsum(n) - n, n)
+    kz = np.repeat(k_lo, n) + (np.arange(int(n.sum())) - first)
+    return np.column_stack([cols, kz])
+
+
+def _outline(box: F64, step: float) -> F64:
+    """Points at most ``step`` apart along a box's footprint outline, world frame."""
+    cx, cy, hx, hy, yaw = box[:5]
+    corners = np.array([(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy), (-hx, -hy)])
+    parts = []
+    for a, b in zip(corners[:-1], corners[1:], strict=True):
+        n = max(int(np.ceil(np.linalg.norm(b - a) / step)), 1)
+        parts.append(a + (b - a) * (np.arange(n + 1) / n)[:, None])
+    local = np.vstack(parts)
     c, s = np.cos(yaw), np.sin(yaw)
-    x = cx + c * local[:, 0] - s * local[:, 1]
-    y = cy + s * local[:, 0] + c * local[:, 1]
-    return np.column_stack([x, y, local[:, 2]])
+    return np.column_stack(
+        [cx + c * local[:, 0] - s * local[:, 1], cy + s * local[:, 0] + c * local[:, 1]]
+    )
 
 
-def _cylinder_samples(cyl: F64, step: float) -> F64:
-    cx, cy, r, z0, z1, _ = cyl
+def _top(box: F64, step: float) -> F64:
+    cx, cy, hx, hy, yaw, _, z1, _ = box
+    u, v = np.meshgrid(
+        np.append(np.arange(-hx, hx, step), hx), np.append(np.arange(-hy, hy, step), hy)
+    )
+    c, s = np.cos(yaw), np.sin(yaw)
+    x = cx + c * u.ravel() - s * v.ravel()
+    y = cy + s * u.ravel() + c * v.ravel()
+    return np.column_stack([x, y, np.full(x.size, z1)])
+
+
+def _disk(cyl: F64, step: float) -> tuple[F64, F64]:
+    """A cylinder's outline (dense) and its top face points."""
+    cx, cy, r, _, z1, _ = cyl
     ang = np.linspace(0, 2 * np.pi, max(int(np.ceil(2 * np.pi * r / step)), 8), endpoint=False)
-    a, z = np.meshgrid(ang, np.append(np.arange(z0, z1, step), z1))
-    side = np.column_stack([cx + r * np.cos(a.ravel()), cy + r * np.sin(a.ravel()), z.ravel()])
-    rr, aa = np.meshgrid(np.append(np.arange(0, r, step), r), ang)
+    rim = np.column_stack([cx + r * np.cos(ang), cy + r * np.sin(ang)])
+    rr, aa = np.meshgrid(np.append(np.arange(0, r, 4 * step), r), ang[::4])
     top = np.column_stack(
         [cx + rr.ravel() * np.cos(aa.ravel()), cy + rr.ravel() * np.sin(aa.ravel())]
     )
-    return np.vstack([side, np.column_stack([top, np.full(len(top), z1)])])
+    return rim, np.column_stack([top, np.full(len(top), z1)])
 
 
-def surface_samples(world: TerrainWorld, step: float, bounds: Bounds | None = None) -> F64:
-    """Points ``(N, 3)`` at most ``step`` apart on every visible-from-outside solid surface."""
-    bounds = world.bounds if bounds is None else bounds
-    parts = [_ground_samples(world, step, bounds)]
-    obstacles = [_box_samples(b, step) for b in world.boxes]
-    obstacles += [_cylinder_samples(c, step) for c in world.cylinders]
-    if obstacles:
-        p = np.vstack(obstacles)
-        p = p[p[:, 2] >= world.height_at(p[:, 0], p[:, 1])]
-        parts.append(p[~world.inside_obstacle(p, margin=1e-6)])
-    return _in_bounds(np.vstack(parts), bounds)
+def _obstacle_keys(world: TerrainWorld, resolution: float) -> I64:
+    """Voxels of the obstacles' sides (exact columns along a dense outline) and tops."""
+    fine = resolution / 16
+    rims, lows, highs, tops = [], [], [], []
+    for box in world.boxes:
+        rims.append(_outline(box, fine))
+        lows.append(np.full(len(rims[-1]), box[5]))
+        highs.append(np.full(len(rims[-1]), box[6]))
+        tops.append(_top(box, resolution / 4))
+    for cyl in world.cylinders:
+        rim, top = _disk(cyl, fine)
+        rims.append(rim)
+        lows.append(np.full(len(rim), cyl[3]))
+        highs.append(np.full(len(rim), cyl[4]))
+        tops.append(top)
+    if not rims:
+        return np.zeros((0, 3), np.int64)
+    xy = np.vstack(rims)
+    z_lo = np.maximum(np.concatenate(lows), world.height_at(xy[:, 0], xy[:, 1]))
+    z_hi = np.concatenate(highs)
+    # a side hidden inside another obstacle (a wall end in a wall) is no surface
+    mid = np.column_stack([xy, (z_lo + z_hi) / 2])
+    free = ~world.inside_obstacle(mid, margin=1e-6)
+    sides = _columns(xy[free], z_lo[free], z_hi[free], resolution)
+    top = np.vstack(tops)
+    top = top[~world.inside_obstacle(top, margin=1e-6)]
+    return np.vstack([sides, np.floor(top / resolution).astype(np.int64)])
 
 
 def surface_voxels(world: TerrainWorld, resolution: float, bounds: Bounds | None = None) -> I64:
@@ -112,4 +155,9 @@ def surface_voxels(world: TerrainWorld, resolution: float, bounds: Bounds | None
 
     ``bounds`` (min corner, max corner) limits the region, default the whole world.
     """
-    return voxel_keys(surface_samples(world, resolution / 4, bounds), resolution)
+    bounds = world.bounds if bounds is None else bounds
+    keys = np.vstack([_ground_keys(world, resolution, bounds), _obstacle_keys(world, resolution)])
+    lo = np.floor(np.asarray(bounds[0]) / resolution)
+    hi = np.floor(np.asarray(bounds[1]) / resolution)
+    keys = keys[np.all((keys >= lo) & (keys <= hi), axis=1)]
+    return unpack_keys(np.unique(pack_keys(keys)))
