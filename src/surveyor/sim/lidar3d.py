@@ -46,10 +46,12 @@ class Sweep:
     endpoints: F64  # (N, 3) noise-free hit points in the world frame
 
 
-def cast_world(world: TerrainWorld, origins: F64, dirs: F64, max_range: float):  # type: ignore[no-untyped-def]
+def cast_world(
+    world: TerrainWorld, origins: F64, dirs: F64, max_range: float
+) -> tuple[F64, NDArray[np.uint8], F64, F64]:
     """Ranges, labels, reflectivities and ``|cos incidence|`` of world-frame unit rays."""
     assert world.block_max is not None
-    return cast_rays(
+    return cast_rays(  # type: ignore[no-any-return]
         np.ascontiguousarray(origins, dtype=np.float64),
         np.ascontiguousarray(dirs, dtype=np.float64),
         float(max_range),
@@ -94,7 +96,7 @@ def spinning_sweeps(
     nb = len(stamps)
     fire_t = stamps[:, None] + (offsets if cfg.motion_distortion else 0 * offsets)[None, :]
     poses = motion.matrices_at(fire_t.reshape(-1), np.asarray(cfg.offset))
-    world_dirs = np.einsum("nij,nrj->nri", poses[:, :3, :3], np.tile(dirs, (nb, 1, 1)))
+    world_dirs = np.matmul(np.tile(dirs, (nb, 1, 1)), np.swapaxes(poses[:, :3, :3], 1, 2))
     origins = np.repeat(poses[:, :3, 3], rings, axis=0)
     true_r, labels, refl, cosines = cast_world(
         world, origins, world_dirs.reshape(-1, 3), cfg.max_range

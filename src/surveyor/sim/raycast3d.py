@@ -128,8 +128,8 @@ def _fine_walk(o, d, hgt, x0, y0, res, bi, bj, ta, tb):  # type: ignore[no-untyp
 
 
 @njit(cache=True)
-def _ground_hit(o, d, hgt, bmax, x0, y0, res, tmax):  # type: ignore[no-untyped-def]
-    """Range to the terrain along unit ``d`` from ``o``, or inf."""
+def _ground_hit(o, d, hgt, bmax, top, x0, y0, res, tmax):  # type: ignore[no-untyped-def]
+    """Range to the terrain (highest point ``top``) along unit ``d`` from ``o``, or inf."""
     xe = x0 + (hgt.shape[1] - 1) * res
     ye = y0 + (hgt.shape[0] - 1) * res
     t0, t1 = 0.0, tmax
@@ -144,7 +144,6 @@ def _ground_hit(o, d, hgt, bmax, x0, y0, res, tmax):  # type: ignore[no-untyped-
         t1 = min(t1, max(a, b))
     if t0 >= t1:
         return math.inf
-    top = bmax.max()
     size = BLOCK * res
     nbx, nby = bmax.shape[1], bmax.shape[0]
     i, j, tx, ty = _dda_setup(o, d, x0, y0, size, nbx, nby, 0.5 * (t0 + min(t1, t0 + 1e-6)))
@@ -178,11 +177,14 @@ def _ground_hit(o, d, hgt, bmax, x0, y0, res, tmax):  # type: ignore[no-untyped-
 
 
 @njit(cache=True)
-def _box_hit(o, d, box):  # type: ignore[no-untyped-def]
-    """``(t, |cos incidence|)`` of the first hit on an oriented box from outside, or inf."""
-    c = math.cos(box[4])
-    s = math.sin(box[4])
+def _box_hit(o, d, box, c, s):  # type: ignore[no-untyped-def]
+    """``(t, |cos incidence|)`` of the first hit on a box (yaw cos ``c``, sin ``s``), or inf."""
     px, py = o[0] - box[0], o[1] - box[1]
+    # the ray's closest approach in the plane is farther than the box's circumradius: a miss
+    a = d[0] * d[0] + d[1] * d[1]
+    cross = px * d[1] - py * d[0]
+    if cross * cross > (box[2] * box[2] + box[3] * box[3]) * a + 1e-12:
+        return math.inf, 0.0
     lo = (c * px + s * py, -s * px + c * py, o[2])
     ld = (c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2])
     lims = ((-box[2], box[2]), (-box[3], box[3]), (box[5], box[6]))
@@ -212,6 +214,9 @@ def _cylinder_hit(o, d, cyl):  # type: ignore[no-untyped-def]
     r = cyl[2]
     best, cos_best = math.inf, 0.0
     a = d[0] * d[0] + d[1] * d[1]
+    cross = px * d[1] - py * d[0]
+    if cross * cross > r * r * a + 1e-12:  # passes farther than r in the plane: side and cap
+        return best, cos_best
     if a > _EPS:
         b = 2.0 * (px * d[0] + py * d[1])
         c = px * px + py * py - r * r
@@ -237,6 +242,9 @@ def cast_rays(  # type: ignore[no-untyped-def]
 ):
     """Ranges, labels, reflectivities and ``|cos incidence|`` of unit rays ``(N, 3)``."""
     n = origins.shape[0]
+    top = bmax.max()
+    cos_yaw = np.cos(boxes[:, 4])
+    sin_yaw = np.sin(boxes[:, 4])
     ranges = np.full(n, np.inf)
     labels = np.zeros(n, np.uint8)
     refl = np.zeros(n)
@@ -246,14 +254,14 @@ def cast_rays(  # type: ignore[no-untyped-def]
         d = dirs[k]
         best, lab, rf, cs = max_range, OBSTACLE, 0.0, 0.0
         for b in range(boxes.shape[0]):
-            t, cb = _box_hit(o, d, boxes[b])
+            t, cb = _box_hit(o, d, boxes[b], cos_yaw[b], sin_yaw[b])
             if t < best:
                 best, rf, cs = t, boxes[b, 7], cb
         for c in range(cylinders.shape[0]):
             t, cc = _cylinder_hit(o, d, cylinders[c])
             if t < best:
                 best, rf, cs = t, cylinders[c, 5], cc
-        tg = _ground_hit(o, d, hgt, bmax, x0, y0, res, best)
+        tg = _ground_hit(o, d, hgt, bmax, top, x0, y0, res, best)
         if tg < best:
             best, lab, rf = tg, GROUND, ground_refl
             cs = _ground_cosine(d, hgt, x0, y0, res, o[0] + d[0] * tg, o[1] + d[1] * tg)

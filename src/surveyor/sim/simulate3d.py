@@ -77,6 +77,20 @@ class _Accumulator:
     packed: I64 = field(default_factory=lambda: np.zeros(0, np.int64))
     points: int = 0
     ground: int = 0
+    _pending: list[I64] = field(default_factory=list)
+
+    def add(self, endpoints: F64) -> None:
+        """Note the voxels of noise-free endpoints (merged in rounds: unions are costly)."""
+        keys = np.floor(endpoints / self.resolution).astype(np.int64)
+        self._pending.append(np.unique(pack_keys(keys)))
+        if len(self._pending) >= 16:
+            self.merge()
+
+    def merge(self) -> I64:
+        if self._pending:
+            self.packed = np.unique(np.concatenate([self.packed, *self._pending]))
+            self._pending = []
+        return self.packed
 
 
 def _every(duration: float, rate: float, length: float) -> F64:
@@ -120,8 +134,7 @@ def _sweep_events(
         batch = spinning_sweeps(world, motion, lc, stamps[i : i + cfg.sweeps_per_batch], rng)
         ends = [sw.endpoints for sw in batch]
         if ends:
-            keys = np.floor(np.vstack(ends) / acc.resolution).astype(np.int64)
-            acc.packed = np.union1d(acc.packed, pack_keys(keys))
+            acc.add(np.vstack(ends))
         for sw in batch:
             acc.labels.append(sw.labels)
             acc.points += len(sw.labels)
@@ -232,7 +245,7 @@ def simulate3d(
         lidar_truth=lidar_truth,
         base_truth=base_truth,
         labels=acc.labels,
-        observed_keys=unpack_keys(acc.packed),
+        observed_keys=unpack_keys(acc.merge()),
         counts=dict(counts),
         points=acc.points,
         ground_points=acc.ground,

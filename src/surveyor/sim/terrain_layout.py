@@ -93,7 +93,9 @@ def ground_height(x: F64, y: F64) -> F64:
     return ramp + curb + hills + waves
 
 
-def _ground_range(world: TerrainWorld, cx: float, cy: float, hx: float, hy: float, yaw: float):
+def _ground_range(
+    world: TerrainWorld, cx: float, cy: float, hx: float, hy: float, yaw: float
+) -> tuple[float, float]:
     """Lowest and centre ground height under a footprint (sampled at the grid spacing)."""
     u = np.arange(-hx, hx + 1e-9, world.resolution / 2)
     v = np.arange(-hy, hy + 1e-9, world.resolution / 2)
