@@ -294,6 +294,8 @@ def test_cli_writes_log_truth_labels_and_occupancy(tmp_path: Path) -> None:
     assert "/points" in r.output and "true occupied voxels" in r.output
     gt = read_tum(out / "ground_truth.tum")
     base = read_tum(out / "ground_truth_base_link.tum")
+    dense = read_tum(out / "ground_truth_dense.tum")
+    assert len(dense) == 51 and np.allclose(np.diff(dense.stamps), 0.01, atol=1e-6)
     stamps, labels = read_labels(out / "labels.npz")
     assert len(gt) == len(base) == len(stamps) == len(labels) == 5
     np.testing.assert_allclose(gt.stamps, stamps, atol=1e-6)

@@ -1,10 +1,12 @@
 """``surveyor sim terrain -o DIR``: the 3D simulator's run and the files it writes.
 
-DIR/sim.mcap (ROS 2 MCAP: /points, /scan_tilted, /imu, /tf_static), DIR/ground_truth.tum
-(the spinning LiDAR in the world frame at each sweep stamp), DIR/ground_truth_base_link.tum
-(base_link at the same stamps), DIR/labels.npz (per-point ground/obstacle labels, one array per
-/points message in log order, see :mod:`surveyor.io.sim3d_files`), DIR/occupancy.npz (true
-occupied voxels) and DIR/sim_config.yaml.
+DIR/sim.mcap (ROS 2 MCAP: /points, /scan_tilted, /imu, /tf_static); DIR/ground_truth.tum,
+the spinning LiDAR in the world frame at each sweep stamp (the sweep's first firing);
+DIR/ground_truth_base_link.tum, base_link at the same stamps; DIR/ground_truth_dense.tum, the
+LiDAR at 100 Hz (truth at other instants of a sweep, e.g. its end); DIR/labels.npz, per-point
+ground/obstacle labels, one array per /points message in log order (see
+:mod:`surveyor.io.sim3d_files`); DIR/occupancy.npz, the true occupied voxels; and
+DIR/sim_config.yaml.
 """
 
 from __future__ import annotations
@@ -61,6 +63,7 @@ def _write_outputs(result: Sim3dResult, world: TerrainWorld, cfg: Sim3dConfig, o
     from surveyor.io.sim3d_files import TrueOccupancy, write_labels, write_occupancy
     from surveyor.io.tum import write_tum
     from surveyor.sim.occupancy3d import surface_voxels
+    from surveyor.sim.simulate3d import lidar_trajectory
 
     title = f"surveyor sim {result.world} --seed {result.seed}"
     write_tum(
@@ -72,6 +75,11 @@ def _write_outputs(result: Sim3dResult, world: TerrainWorld, cfg: Sim3dConfig, o
         out / "ground_truth_base_link.tum",
         result.base_truth,
         header=f"{title}: base_link in the world frame at each sweep stamp, true time",
+    )
+    write_tum(
+        out / "ground_truth_dense.tum",
+        lidar_trajectory(result.motion, cfg),
+        header=f"{title}: {cfg.lidar.frame_id} in the world frame at 100 Hz, true time",
     )
     write_labels(out / "labels.npz", result.lidar_truth.stamps, result.labels)
     lo, hi = world.bounds
@@ -108,5 +116,6 @@ def _summary(result: Sim3dResult, out: Path, elapsed: float, occupied: int) -> N
         f"({result.config.occupancy_resolution:g} m)",
         out=out_console,
     )
-    wrote = "ground_truth.tum, ground_truth_base_link.tum, labels.npz, occupancy.npz, "
+    wrote = "ground_truth.tum, ground_truth_base_link.tum, ground_truth_dense.tum, labels.npz, "
+    wrote += "occupancy.npz, "
     say(f"wrote {out / 'sim.mcap'}, {wrote}sim_config.yaml", out=out_console)

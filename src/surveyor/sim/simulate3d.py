@@ -198,6 +198,14 @@ def _truth(motion: TerrainMotion, cfg: Sim3dConfig, stamps: F64) -> tuple[Trajec
     )
 
 
+def lidar_trajectory(motion: TerrainMotion, cfg: Sim3dConfig, rate: float = 100.0) -> Trajectory:
+    """The spinning LiDAR's true pose at ``rate`` over the whole run (true time stamps): for
+    truth at any instant of a sweep (e.g. its end, where some odometry puts its poses)."""
+    t = _every(motion.duration, rate, 0.0)
+    mats = motion.matrices_at(t, np.asarray(cfg.lidar.offset))
+    return Trajectory.from_matrices(cfg.clock.start_time + t, mats)
+
+
 def _streams(
     world: TerrainWorld,
     motion: TerrainMotion,
