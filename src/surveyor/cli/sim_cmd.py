@@ -21,15 +21,13 @@ if TYPE_CHECKING:
 # named here so that `surveyor --help` need not import the simulator.
 WORLD_NAMES = ("office", "corridor", "loop")
 
+_WORLD_HELP = f"built-in world: {', '.join(WORLD_NAMES)}; 3D: {', '.join(WORLD_NAMES_3D)}"
+
 out_console = make_console()
 
 
 def sim(
-    world: str = typer.Argument(
-        ...,
-        metavar="WORLD",
-        help=f"built-in world: {', '.join(WORLD_NAMES)}; 3D: {', '.join(WORLD_NAMES_3D)}",
-    ),
+    world: str = typer.Argument(..., metavar="WORLD", help=_WORLD_HELP),
     out: Path = typer.Option(..., "-o", "--out", metavar="DIR", help="output folder"),
     seed: int = typer.Option(0, "--seed", metavar="N", help="random seed: same seed, same log"),
     duration: float | None = typer.Option(
@@ -76,10 +74,8 @@ def sim(
     map of a run without them) does not have. An Ackermann robot drives the world's car route
     where it has one (office).
 
-    3D worlds (terrain) write DIR/sim.mcap with /points, /scan_tilted, /imu and /tf_static,
-    DIR/ground_truth.tum (the LiDAR at each sweep), DIR/ground_truth_base_link.tum,
-    DIR/labels.npz (per-point ground 0 / obstacle 1, one array per /points message),
-    DIR/occupancy.npz (true occupied voxels) and DIR/sim_config.yaml (Sim3dConfig sections).
+    3D worlds (terrain): sim.mcap (/points, /scan_tilted, /imu), LiDAR and base_link truth,
+    labels.npz (per point: 0 ground, 1 obstacle) and occupancy.npz (true occupied voxels).
     """
     from surveyor.core.config import load_config
     from surveyor.core.errors import ConfigError
@@ -89,11 +85,7 @@ def sim(
     with cli_errors():
         if world in WORLD_NAMES_3D:
             _check_3d_options(obstacles, people, kidnap_at, robots)
-            from surveyor.cli.sim3d_cmd import run_terrain
-
-            sets = list(overrides) + ([f"duration={duration}"] if duration is not None else [])
-            run_terrain(world, config, sets, seed, out)
-            return
+            return _run_3d(world, config, overrides, duration, seed, out)
         sets = list(overrides)
         for key, value in [
             ("duration", duration),
@@ -130,6 +122,20 @@ def _check_3d_options(
     ]
     if given:
         raise ConfigError(f"{', '.join(given)}: not offered in the 3D worlds")
+
+
+def _run_3d(
+    world: str,
+    config: Path | None,
+    overrides: list[str],
+    duration: float | None,
+    seed: int,
+    out: Path,
+) -> None:
+    from surveyor.cli.sim3d_cmd import run_terrain
+
+    sets = list(overrides) + ([f"duration={duration}"] if duration is not None else [])
+    run_terrain(world, config, sets, seed, out)
 
 
 def _simulate_one(world: World, cfg: SimConfig, seed: int, folder: Path) -> None:
