@@ -112,6 +112,29 @@ def test_sloped_plane_is_hit_exactly(
         assert np.isinf(r[0])
 
 
+@pytest.mark.parametrize("origin", [(0.3, -0.2, 1.6), (-14.0, 3.0, 2.0)])
+def test_bumpy_heightfield_matches_brute_force_marching(origin: tuple[float, float, float]) -> None:
+    """The cell walk misses no cell: the first crossing found by 1 mm steps is the hit."""
+    rng = np.random.default_rng(5)
+    world = _world(rng.uniform(0.0, 1.2, (201, 201)))
+    n = 60
+    az = rng.uniform(-math.pi, math.pi, n) if origin[0] > -10 else rng.uniform(-1.0, 1.0, n)
+    el = rng.uniform(-0.25, 0.05, n)
+    d = np.column_stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    r, labels, _, _ = _cast(world, origin, d)
+    t = np.arange(0.0, 30.0, 0.001)
+    for k in range(n):
+        p = np.asarray(origin) + t[:, None] * d[k]
+        inside = np.all(np.abs(p[:, :2]) <= 10.0, axis=1)
+        below = inside & (p[:, 2] <= world.height_at(p[:, 0], p[:, 1]))
+        if below.any() and np.argmax(below) == np.argmax(inside):
+            continue  # enters the grid under its edge: no surface crossed (no side walls)
+        if below.any():
+            assert r[k] == pytest.approx(t[np.argmax(below)], abs=2e-3) and labels[k] == 0
+        else:
+            assert np.isinf(r[k])
+
+
 @settings(max_examples=40, deadline=None)
 @given(st.floats(0.0, 2 * math.pi), st.floats(2.0, 6.0), st.floats(-0.35, 0.35))
 def test_box_face_range(yaw: float, dist: float, across: float) -> None:

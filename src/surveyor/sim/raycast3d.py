@@ -4,7 +4,8 @@ The heightfield is a grid of vertex heights; each cell is two triangles split al
 diagonal from its (0, 0) to its (1, 1) corner, so the surface is piecewise planar and each
 ray/cell test is exact. Rays walk the grid cells in order (a 2D DDA) inside coarse blocks
 whose maximum height lets a ray skip a whole block it passes above. Boxes (walls are thin
-boxes) and cylinders are intersected analytically.
+boxes) and cylinders are intersected analytically. The heightfield has no side faces: a ray
+entering the grid below its edge height meets the surface only where it crosses it from above.
 
 Each ray gets its range (``inf`` when nothing is hit within ``max_range``), a label (0 =
 ground, 1 = obstacle), the reflectivity of what it hit and ``|cos|`` of its incidence angle.
