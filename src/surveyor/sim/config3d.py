@@ -9,8 +9,6 @@ from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from surveyor.sim.config import ClockConfig
-
 
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid")
@@ -95,12 +93,18 @@ class Imu3dConfig(_Section):
     )
 
 
+class Clock3dConfig(_Section):
+    start_time: float = Field(
+        1.7e9, ge=0, description="true time (s) of the first sample: a plausible epoch stamp"
+    )
+
+
 class Sim3dConfig(_Section):
     vehicle: VehicleConfig = Field(default_factory=VehicleConfig)
     lidar: SpinningLidarConfig = Field(default_factory=SpinningLidarConfig)
     tilted: TiltedLidarConfig = Field(default_factory=TiltedLidarConfig)
     imu: Imu3dConfig = Field(default_factory=Imu3dConfig)
-    clock: ClockConfig = Field(default_factory=ClockConfig)
+    clock: Clock3dConfig = Field(default_factory=Clock3dConfig)
     duration: float | None = Field(
         None, gt=0, description="seconds of robot time; default: the world's route once"
     )
