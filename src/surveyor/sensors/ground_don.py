@@ -1,0 +1,227 @@
+"""Ground removal by difference of normals (seed 002 §3.4, after Ioannou et al. 2012).
+
+The seed's text only names the PCL steps (normal estimation, ``DifferenceOfNormals``, removal
+of upward-facing surfaces) and its formulas are not in the conversion; this is the standard
+DoN of Ioannou et al.: a normal is estimated at a small and at a large support radius, the DoN
+magnitude is ``|n_small − n_large| / 2`` (0: the surface is as flat at both scales, 1: the
+normals are opposite), and a point is ground when both normals are near-vertical (within the
+maximum slope) and the DoN magnitude is small.
+
+For a sparse spinning LiDAR three choices are made here and documented in the options:
+
+* Support radii grow with range: a neighbourhood must reach the next ring of the LiDAR on a
+  vertical surface (a wall seen by one ring looks like a horizontal line), so each radius is
+  the larger of a fixed radius and a number of beam spacings at the point's range.
+* A neighbourhood that is a line (on the ground, the rings are farther apart than any useful
+  radius) fits every plane through the line; the most level of them is taken, i.e. the normal
+  is the vertical made perpendicular to the line. A ring on flat ground or on a ramp is then
+  level (or as steep as the ring itself), a vertical run of points (a pole) is not.
+* Step and height gates, against the lowest point of the 3x3 cells around the point: a point
+  more than ``max_height`` above the local ground is never ground (a box's flat top), and a
+  point at most ``max_step`` above it counts as ground when its large-scale normal is level even
+  if its small-scale normal is not — this keeps a curb's face (0.15 m < ``max_step``) on the
+  ground while a wall or a box face (taller, with a steep large-scale normal) stays an obstacle.
+  A 12 % ramp (6.8°) passes the slope gate (``max_slope_deg``) at both scales.
+
+The cloud is levelled first (:mod:`surveyor.sensors.ground_level`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field
+from scipy.spatial import cKDTree
+
+from surveyor.sensors.ground_level import finite_rows, height_above_local_ground, level_rotation
+
+F64 = NDArray[np.float64]
+Mask = NDArray[np.bool_]
+
+
+class DonGroundOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    sensor_height: float = Field(
+        1.73, gt=0.0, description="Height of the sensor above the ground it stands on (m); a "
+        "first guess for levelling, which measures the actual height from the cloud."
+    )  # fmt: skip
+    max_slope_deg: float = Field(
+        15.0, gt=0.0, lt=90.0, description="Steepest surface still ground (deg from level, "
+        "after levelling): above the 8.5° of a 15 % drivable slope, far below a wall's 90°."
+    )  # fmt: skip
+    max_don: float = Field(
+        0.12, gt=0.0, le=1.0, description="Largest |n_small − n_large| / 2 on ground: "
+        "sin(half the angle between the two normals); 0.12 allows 14° between the scales."
+    )  # fmt: skip
+    beam_spacing_deg: float = Field(
+        2.0, gt=0.0, description="Vertical angle between adjacent LiDAR beams (VLP-16: 2°); "
+        "sets how far apart the rings are on a vertical surface at a given range."
+    )  # fmt: skip
+    small_radius: float = Field(0.25, gt=0.0, description="Smallest small-scale radius (m).")
+    large_radius: float = Field(0.8, gt=0.0, description="Smallest large-scale radius (m).")
+    small_beams: float = Field(
+        1.3, gt=0.0, description="Small-scale radius in beam spacings at the point's range: "
+        "above 1, so that a vertical surface shows two rings at the small scale too."
+    )  # fmt: skip
+    large_beams: float = Field(
+        3.0, gt=0.0, description="Large-scale radius in beam spacings at the point's range."
+    )  # fmt: skip
+    max_radius: float = Field(3.0, gt=0.0, description="Cap on both radii (m), for far points.")
+    voxel: float = Field(
+        0.15, gt=0.0, description="Normals are computed on a voxel-grid sample of the cloud "
+        "(centroids) of this size (m) and given to every point of the voxel: the rings are "
+        "dense along azimuth, so this bounds the neighbours without losing the ring spacing."
+    )  # fmt: skip
+    neighbours: int = Field(
+        64, ge=4, description="Nearest voxels asked for per normal (the large radius cuts them)."
+    )  # fmt: skip
+    line_ratio: float = Field(
+        0.02, gt=0.0, lt=1.0, description="A neighbourhood whose second eigenvalue is below "
+        "this fraction of the largest is a line (one ring): the most level normal is taken."
+    )  # fmt: skip
+    max_step: float = Field(
+        0.2, ge=0.0, description="A point this high (m) above the local ground, with a level "
+        "large-scale normal, is ground: a curb face (≈ 0.15 m) is, a box face is not."
+    )  # fmt: skip
+    max_height: float = Field(
+        0.45, gt=0.0, description="A point higher (m) than this above the lowest point of the "
+        "3x3 cells around it is never ground (the flat top of a box); 0.15 m of step plus 15 % "
+        "slope over the ~2 m that separate a point from that lowest point."
+    )  # fmt: skip
+    overhang_radius: float = Field(
+        0.25, gt=0.0, description="A point with a neighbour within this horizontal distance "
+        "(m) and more than max_step above it is the foot of something (a wall's lowest ring, "
+        "a pole's base), not ground: above the azimuth spacing of the rings on a wall."
+    )  # fmt: skip
+    max_grade: float = Field(
+        0.1, ge=0.0, description="Ground at horizontal range ρ is at most max_step + "
+        "max_grade·ρ above the ground under the sensor (the mean grade between them): "
+        "a lone ring on a far wall, above the horizon, is not ground."
+    )  # fmt: skip
+    cell: float = Field(1.0, gt=0.0, description="Cell size (m) of the local-ground grid.")
+    level: bool = Field(True, description="Level the cloud on the ground near the sensor first.")
+    workers: int = Field(-1, description="Threads of the KD-tree queries (-1: all cores).")
+
+
+def voxel_centroids(points: F64, size: float) -> tuple[F64, NDArray[np.int64]]:
+    """Centroids (M, 3) of the occupied voxels and each point's voxel index (N,)."""
+    keys = np.floor(points / size).astype(np.int64)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    sums = np.zeros((len(counts), 3))
+    np.add.at(sums, inverse, points)
+    return sums / counts[:, None], inverse
+
+
+@njit(cache=True)
+def _normal(pts, nbr, dist, radius, top, line_ratio, out):  # pragma: no cover - numba
+    c = np.zeros(3)
+    m = 0
+    for k in range(nbr.shape[0]):
+        if dist[k] <= radius and pts[nbr[k], 2] <= top:
+            c += pts[nbr[k]]
+            m += 1
+    if m < 2:
+        out[:] = np.nan
+        return
+    c /= m
+    cov = np.zeros((3, 3))
+    for k in range(nbr.shape[0]):
+        if dist[k] <= radius and pts[nbr[k], 2] <= top:
+            d = pts[nbr[k]] - c
+            cov += np.outer(d, d)
+    vals, vecs = np.linalg.eigh(cov)
+    if m < 3 or vals[1] < line_ratio * vals[2]:
+        u = vecs[:, 2]  # the line: the most level normal is the vertical minus its u part
+        n = np.array([0.0, 0.0, 1.0]) - u[2] * u
+        norm = math.sqrt(n[0] ** 2 + n[1] ** 2 + n[2] ** 2)
+        if norm < 1e-9:
+            out[:] = np.array([1.0, 0.0, 0.0])
+            return
+        n /= norm
+    else:
+        n = vecs[:, 0].copy()
+    if n[2] < 0.0:
+        n = -n
+    out[:] = n
+
+
+@njit(cache=True)
+def _two_scale_normals(
+    pts, nbr, dist, r_small, r_large, above, r_over, line_ratio, n_s, n_l, over
+):  # pragma: no cover - numba
+    for i in range(pts.shape[0]):
+        top = pts[i, 2] + above
+        m = 0
+        for k in range(nbr.shape[1]):
+            j = nbr[i, k]
+            dx = pts[j, 0] - pts[i, 0]
+            dy = pts[j, 1] - pts[i, 1]
+            if dist[i, k] <= r_large[i] and pts[j, 2] > top and dx * dx + dy * dy < r_over**2:
+                m += 1
+        over[i] = m
+        _normal(pts, nbr[i], dist[i], r_small[i], top, line_ratio, n_s[i])
+        _normal(pts, nbr[i], dist[i], r_large[i], top, line_ratio, n_l[i])
+
+
+def two_scale_normals(centroids: F64, opt: DonGroundOptions) -> tuple[F64, F64, NDArray[np.int64]]:
+    """Upward unit normals (M, 3) at the small and the large radius (NaN: fewer than 2 points)
+    and how many neighbours stand right above each point (see ``overhang_radius``).
+
+    A neighbour more than ``max_step`` above the centre is left out of its support: a point's
+    surface is what it stands on, not what stands on it (the ground beside a pole or a wall
+    stays level; a wall or a pole keeps the points below it and stays vertical).
+    """
+    rho = np.hypot(centroids[:, 0], centroids[:, 1])
+    spacing = math.radians(opt.beam_spacing_deg) * rho
+    r_s = np.minimum(np.maximum(opt.small_radius, opt.small_beams * spacing), opt.max_radius)
+    r_l = np.minimum(np.maximum(opt.large_radius, opt.large_beams * spacing), opt.max_radius)
+    r_l = np.maximum(r_l, r_s)
+    k = min(opt.neighbours, len(centroids))
+    tree = cKDTree(centroids)
+    dist, nbr = tree.query(
+        centroids, k=k, distance_upper_bound=float(r_l.max()), workers=opt.workers
+    )
+    dist = np.asarray(dist, dtype=np.float64).reshape(len(centroids), k)
+    nbr = np.asarray(nbr, dtype=np.int64).reshape(len(centroids), k)
+    nbr[~np.isfinite(dist)] = 0  # missing neighbours: their infinite distance keeps them out
+    n_s = np.empty((len(centroids), 3))
+    n_l = np.empty((len(centroids), 3))
+    over = np.zeros(len(centroids), dtype=np.int64)
+    r_over = opt.overhang_radius
+    args = (r_s, r_l, opt.max_step, r_over, opt.line_ratio, n_s, n_l, over)
+    _two_scale_normals(centroids, nbr, dist, *args)
+    return n_s, n_l, over
+
+
+def don_ground(points: NDArray[np.floating], opt: DonGroundOptions | None = None) -> Mask:
+    """(N,) True for ground points of a cloud in the sensor frame (z up); NaN/inf rows False."""
+    opt = opt or DonGroundOptions()
+    finite = finite_rows(points)
+    out = np.zeros(len(finite), dtype=bool)
+    if finite.sum() < 3:
+        return out
+    p = np.asarray(points, dtype=np.float64)[finite, :3]
+    if opt.level:
+        rot, _ = level_rotation(p, opt.sensor_height)
+        p = p @ rot.T
+    cen, vox = voxel_centroids(p, opt.voxel)
+    n_s, n_l, over = two_scale_normals(cen, opt)
+    with np.errstate(invalid="ignore"):
+        cos_max = math.cos(math.radians(opt.max_slope_deg))
+        level_s = n_s[:, 2] >= cos_max
+        level_l = n_l[:, 2] >= cos_max
+        don = 0.5 * np.linalg.norm(n_s - n_l, axis=1)
+        free = over == 0
+        flat = level_s & level_l & (don <= opt.max_don) & free
+    h = height_above_local_ground(p, opt.cell)
+    rise = p[:, 2] + opt.sensor_height
+    low = (h <= opt.max_height) & (
+        rise <= opt.max_step + opt.max_grade * np.hypot(p[:, 0], p[:, 1])
+    )
+    ground = low & (flat[vox] | ((h <= opt.max_step) & (level_l & free)[vox]))
+    out[finite] = ground
+    return out
