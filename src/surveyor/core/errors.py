@@ -24,3 +24,7 @@ class ConfigError(SurveyorError):
 
 class TransformError(SurveyorError):
     """A transform lookup cannot be answered (unknown frame, no path, time out of range)."""
+
+
+class MissingDependencyError(SurveyorError):
+    """An optional package a component needs is not installed (named, with how to get it)."""

@@ -81,12 +81,23 @@ def _nearest_per_beam(
 
 
 def points_to_ranges(
-    points: NDArray[np.floating], opt: VirtualScanOptions
+    points: NDArray[np.floating],
+    opt: VirtualScanOptions,
+    keep: NDArray[np.bool_] | None = None,
 ) -> tuple[NDArray[np.float32], Index]:
-    """Per-beam nearest planar range (float32) and the index of that point (-1: none)."""
+    """Per-beam nearest planar range (float32) and the index of that point (-1: none).
+
+    ``keep`` (N,) bool, when given, limits the scan to those points (e.g. the non-ground ones
+    of :func:`surveyor.sensors.ground_removal.ground_mask`); indices stay those of ``points``.
+    """
     p = np.asarray(points)
     if p.ndim != 2 or p.shape[1] < 2:
         raise ValueError(f"points must be (N, 2) or (N, 3+), got shape {p.shape}")
+    if keep is not None:
+        keep = np.asarray(keep, dtype=bool)
+        if keep.shape != (p.shape[0],):
+            raise ValueError(f"keep must be ({p.shape[0]},) bool, got shape {keep.shape}")
+        p = np.where(keep[:, None], p, np.nan)  # dropped points read as NaN: never in a beam
     if p.dtype not in (np.float32, np.float64):
         p = p.astype(np.float64)
     n = opt.num_beams
@@ -114,10 +125,14 @@ def points_to_ranges(
 
 
 def cloud_to_scan(
-    cloud: PointCloud, opt: VirtualScanOptions, frame_id: str | None = None
+    cloud: PointCloud,
+    opt: VirtualScanOptions,
+    frame_id: str | None = None,
+    keep: NDArray[np.bool_] | None = None,
 ) -> LaserScan:
-    """The virtual LaserScan of ``cloud`` in the cloud's own frame (named ``frame_id``)."""
-    ranges, idx = points_to_ranges(cloud.points, opt)
+    """The virtual LaserScan of ``cloud`` in the cloud's own frame (named ``frame_id``), of the
+    points ``keep`` selects (all when None)."""
+    ranges, idx = points_to_ranges(cloud.points, opt, keep)
     inten = None
     if cloud.intensity is not None and len(cloud.intensity) == len(cloud.points):
         inten = np.full(len(ranges), np.nan, dtype=np.float32)

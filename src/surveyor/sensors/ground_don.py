@@ -36,7 +36,12 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.spatial import cKDTree
 
-from surveyor.sensors.ground_level import finite_rows, height_above_local_ground, level_rotation
+from surveyor.sensors.ground_level import (
+    cell_ids,
+    finite_rows,
+    height_above_local_ground,
+    level_rotation,
+)
 
 F64 = NDArray[np.float64]
 Mask = NDArray[np.bool_]
@@ -108,9 +113,8 @@ class DonGroundOptions(BaseModel):
 
 def voxel_centroids(points: F64, size: float) -> tuple[F64, NDArray[np.int64]]:
     """Centroids (M, 3) of the occupied voxels and each point's voxel index (N,)."""
-    keys = np.floor(points / size).astype(np.int64)
-    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
-    inverse = inverse.reshape(-1)
+    inverse = cell_ids(points, size)
+    counts = np.bincount(inverse)
     sums = np.zeros((len(counts), 3))
     np.add.at(sums, inverse, points)
     return sums / counts[:, None], inverse

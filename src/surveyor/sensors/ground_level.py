@@ -21,6 +21,17 @@ F64 = NDArray[np.float64]
 Mask = NDArray[np.bool_]
 
 
+def cell_ids(points: F64, size: float) -> NDArray[np.int64]:
+    """(N,) dense ids 0..M-1 of the ``size``-cells (of any dimension) the points fall in."""
+    keys = np.floor(points / size).astype(np.int64)
+    keys -= keys.min(axis=0)
+    flat = np.zeros(len(points), dtype=np.int64)
+    for j in range(keys.shape[1]):
+        flat = flat * (int(keys[:, j].max()) + 1) + keys[:, j]
+    _, ids = np.unique(flat, return_inverse=True)
+    return ids.reshape(-1)
+
+
 def finite_rows(points: NDArray[np.floating]) -> Mask:
     """(N,) True where x, y and z are all finite."""
     p = np.asarray(points)
@@ -118,3 +129,14 @@ def height_above_local_ground(points: F64, cell: float) -> F64:
     pts[:, :2] = np.clip(pts[:, :2], -span, span)
     _height_above_local_min(pts, float(cell), out)
     return out
+
+
+def overhung(points: F64, cell: float, height: float) -> Mask:
+    """(N,) True where a point of the same ``cell``-sized xy column stands more than ``height``
+    above the point: the foot of a wall, a pole or a box, not open ground."""
+    if len(points) == 0:
+        return np.zeros(0, dtype=bool)
+    col = cell_ids(points[:, :2], cell)
+    top = np.full(int(col.max()) + 1, -np.inf)
+    np.maximum.at(top, col, points[:, 2])
+    return top[col] - points[:, 2] > height
