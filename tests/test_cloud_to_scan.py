@@ -119,3 +119,24 @@ def test_bad_options_are_rejected() -> None:
         VirtualScanOptions(angle_increment=0.0)
     with pytest.raises(ValidationError):
         VirtualScanOptions(range_min=5.0, range_max=1.0)
+
+
+def test_keep_mask_projects_only_the_kept_points() -> None:
+    # two points on the same beam: the nearer is dropped (e.g. ground), the farther is seen
+    pts = np.array([[2.0, 0.0, -1.5], [5.0, 0.0, 0.2], [0.0, 3.0, 0.1]])
+    opt = VirtualScanOptions(angle_increment=math.radians(1))
+    ranges, idx = points_to_ranges(pts, opt, keep=np.array([False, True, True]))
+    assert idx[180] == 1 and ranges[180] == pytest.approx(5.0)
+    assert idx[270] == 2 and np.isfinite(ranges).sum() == 2
+    ranges_all, idx_all = points_to_ranges(pts, opt)
+    assert idx_all[180] == 0
+    cloud = PointCloud(
+        stamp=0.0,
+        frame_id="lidar",
+        points=pts.astype(np.float32),
+        intensity=np.array([7.0, 8.0, 9.0], dtype=np.float32),
+    )
+    scan = cloud_to_scan(cloud, opt, keep=np.array([False, True, False]))
+    assert np.isfinite(scan.ranges).sum() == 1 and scan.intensities[180] == 8.0
+    with pytest.raises(ValueError, match="keep"):
+        points_to_ranges(pts, opt, keep=np.array([True]))

@@ -166,7 +166,7 @@ def write_pcd(
     for name, v in extra.items():
         if v.dtype.kind not in "iuf" or v.dtype.itemsize not in (1, 2, 4, 8):
             raise ValueError(f"PCD field {name!r}: needs a numeric array, got {v.dtype}")
-        cols.append((name, v.reshape(len(pts), -1)))
+        cols.append((name, v.reshape(len(pts), 1 if v.ndim == 1 else v.shape[1])))
     n = len(pts)
     header = (
         "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\n"

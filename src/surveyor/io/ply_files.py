@@ -55,6 +55,8 @@ def _parse_header(path: Path, raw: bytes) -> tuple[str, list[_Element], int]:
                     raise InputError(str(path), f"unknown format {fmt!r}", f"header line {lineno}")
             elif words[0] == "element":
                 elements.append(_Element(words[1], int(words[2]), []))
+                if elements[-1].count < 0:
+                    raise ValueError("negative count")
             elif words[0] == "property" and words[1] == "list":
                 elements[-1].props.append((words[4], "list"))
             elif words[0] == "property":
