@@ -7,21 +7,30 @@ magnitude is ``|n_small − n_large| / 2`` (0: the surface is as flat at both sc
 normals are opposite), and a point is ground when both normals are near-vertical (within the
 maximum slope) and the DoN magnitude is small.
 
-For a sparse spinning LiDAR three choices are made here and documented in the options:
+For a sparse spinning LiDAR these choices are made here (each has its option):
 
 * Support radii grow with range: a neighbourhood must reach the next ring of the LiDAR on a
   vertical surface (a wall seen by one ring looks like a horizontal line), so each radius is
   the larger of a fixed radius and a number of beam spacings at the point's range.
+* A neighbour more than ``max_step`` above the point is not in its support: a point's surface
+  is what it stands on, not what stands on it (the ground beside a pole stays level).
 * A neighbourhood that is a line (on the ground, the rings are farther apart than any useful
   radius) fits every plane through the line; the most level of them is taken, i.e. the normal
   is the vertical made perpendicular to the line. A ring on flat ground or on a ramp is then
   level (or as steep as the ring itself), a vertical run of points (a pole) is not.
-* Step and height gates, against the lowest point of the 3x3 cells around the point: a point
-  more than ``max_height`` above the local ground is never ground (a box's flat top), and a
-  point at most ``max_step`` above it counts as ground when its large-scale normal is level even
-  if its small-scale normal is not — this keeps a curb's face (0.15 m < ``max_step``) on the
-  ground while a wall or a box face (taller, with a steep large-scale normal) stays an obstacle.
-  A 12 % ramp (6.8°) passes the slope gate (``max_slope_deg``) at both scales.
+* Gates against the lowest point of the 3x3 cells around the point (``cell``): more than
+  ``max_height`` above it is never ground (a box's flat top); at most ``max_step`` above it,
+  one level normal (either scale) is enough.
+* Overhang: a point with another right above it (``column_radius``, more than ``max_step``
+  higher) is the foot of a wall, a box or a pole, never ground.
+* Rise: ground is at most ``max_step + max_grade·ρ`` above the ground under the sensor (a lone
+  ring on a far wall, above the horizon, is not ground).
+
+Curb and ramp against obstacles: a 0.15 m curb is below ``max_step``, so its face and the
+points beside it, whose normals tilt across the step, are ground by the step rule, while a
+box, a wall or a pole is taller than ``max_step``: its faces have points stacked above each
+other (overhang) and steep normals. A 12 % ramp (6.8°) passes the slope gate
+(``max_slope_deg`` 15°) at both scales, and its rise stays under the grade gate.
 
 The cloud is levelled first (:mod:`surveyor.sensors.ground_level`).
 """
@@ -41,6 +50,7 @@ from surveyor.sensors.ground_level import (
     finite_rows,
     height_above_local_ground,
     level_rotation,
+    overhung,
 )
 
 F64 = NDArray[np.float64]
@@ -96,10 +106,11 @@ class DonGroundOptions(BaseModel):
         "3x3 cells around it is never ground (the flat top of a box); 0.15 m of step plus 15 % "
         "slope over the ~2 m that separate a point from that lowest point."
     )  # fmt: skip
-    overhang_radius: float = Field(
-        0.25, gt=0.0, description="A point with a neighbour within this horizontal distance "
-        "(m) and more than max_step above it is the foot of something (a wall's lowest ring, "
-        "a pole's base), not ground: above the azimuth spacing of the rings on a wall."
+    column_radius: float = Field(
+        0.15, ge=0.0, description="Overhang test: a point with another within this horizontal "
+        "distance (m) and more than max_step above it is the foot of a wall, a pole or a box "
+        "(the rings fire at one azimuth, so a vertical surface stacks its points), not ground; "
+        "small, to keep the ground right in front of a wall (0: off)."
     )  # fmt: skip
     max_grade: float = Field(
         0.1, ge=0.0, description="Ground at horizontal range ρ is at most max_step + "
@@ -155,25 +166,16 @@ def _normal(pts, nbr, dist, radius, top, line_ratio, out):  # pragma: no cover -
 
 @njit(cache=True)
 def _two_scale_normals(
-    pts, nbr, dist, r_small, r_large, above, r_over, line_ratio, n_s, n_l, over
+    pts, nbr, dist, r_small, r_large, above, line_ratio, n_s, n_l
 ):  # pragma: no cover - numba
     for i in range(pts.shape[0]):
         top = pts[i, 2] + above
-        m = 0
-        for k in range(nbr.shape[1]):
-            j = nbr[i, k]
-            dx = pts[j, 0] - pts[i, 0]
-            dy = pts[j, 1] - pts[i, 1]
-            if dist[i, k] <= r_large[i] and pts[j, 2] > top and dx * dx + dy * dy < r_over**2:
-                m += 1
-        over[i] = m
         _normal(pts, nbr[i], dist[i], r_small[i], top, line_ratio, n_s[i])
         _normal(pts, nbr[i], dist[i], r_large[i], top, line_ratio, n_l[i])
 
 
-def two_scale_normals(centroids: F64, opt: DonGroundOptions) -> tuple[F64, F64, NDArray[np.int64]]:
-    """Upward unit normals (M, 3) at the small and the large radius (NaN: fewer than 2 points)
-    and how many neighbours stand right above each point (see ``overhang_radius``).
+def two_scale_normals(centroids: F64, opt: DonGroundOptions) -> tuple[F64, F64]:
+    """Upward unit normals (M, 3) at the small and the large radius (NaN: fewer than 2 points).
 
     A neighbour more than ``max_step`` above the centre is left out of its support: a point's
     surface is what it stands on, not what stands on it (the ground beside a pole or a wall
@@ -194,11 +196,8 @@ def two_scale_normals(centroids: F64, opt: DonGroundOptions) -> tuple[F64, F64, 
     nbr[~np.isfinite(dist)] = 0  # missing neighbours: their infinite distance keeps them out
     n_s = np.empty((len(centroids), 3))
     n_l = np.empty((len(centroids), 3))
-    over = np.zeros(len(centroids), dtype=np.int64)
-    r_over = opt.overhang_radius
-    args = (r_s, r_l, opt.max_step, r_over, opt.line_ratio, n_s, n_l, over)
-    _two_scale_normals(centroids, nbr, dist, *args)
-    return n_s, n_l, over
+    _two_scale_normals(centroids, nbr, dist, r_s, r_l, opt.max_step, opt.line_ratio, n_s, n_l)
+    return n_s, n_l
 
 
 def don_ground(points: NDArray[np.floating], opt: DonGroundOptions | None = None) -> Mask:
@@ -213,19 +212,20 @@ def don_ground(points: NDArray[np.floating], opt: DonGroundOptions | None = None
         rot, _ = level_rotation(p, opt.sensor_height)
         p = p @ rot.T
     cen, vox = voxel_centroids(p, opt.voxel)
-    n_s, n_l, over = two_scale_normals(cen, opt)
+    n_s, n_l = two_scale_normals(cen, opt)
     with np.errstate(invalid="ignore"):
         cos_max = math.cos(math.radians(opt.max_slope_deg))
         level_s = n_s[:, 2] >= cos_max
         level_l = n_l[:, 2] >= cos_max
         don = 0.5 * np.linalg.norm(n_s - n_l, axis=1)
-        free = over == 0
-        flat = level_s & level_l & (don <= opt.max_don) & free
+        flat = level_s & level_l & (don <= opt.max_don)
     h = height_above_local_ground(p, opt.cell)
     rise = p[:, 2] + opt.sensor_height
     low = (h <= opt.max_height) & (
         rise <= opt.max_step + opt.max_grade * np.hypot(p[:, 0], p[:, 1])
     )
-    ground = low & (flat[vox] | ((h <= opt.max_step) & (level_l & free)[vox]))
+    ground = low & (flat[vox] | ((h <= opt.max_step) & (level_s | level_l)[vox]))
+    if opt.column_radius > 0.0:
+        ground &= ~overhung(p, opt.column_radius, opt.max_step)
     out[finite] = ground
     return out

@@ -65,9 +65,9 @@ class GridGroundOptions(BaseModel):
     line_ratio: float = Field(
         0.02, gt=0.0, lt=1.0, description="Second/largest eigenvalue below this: a line."
     )  # fmt: skip
-    column_cell: float = Field(
-        0.25, ge=0.0, description="xy column size (m) of the overhang test: a point with "
-        "another more than max_step above it in its column is an obstacle's foot (0: off)."
+    column_radius: float = Field(
+        0.15, ge=0.0, description="Overhang test: a point with another within this horizontal "
+        "distance (m) and more than max_step above it is an obstacle's foot (0: off)."
     )  # fmt: skip
     level: bool = Field(True, description="Level the cloud on the ground near the sensor first.")
 
@@ -170,7 +170,7 @@ def grid_ground(points: NDArray[np.floating], opt: GridGroundOptions | None = No
     ground = np.zeros(len(p), dtype=bool)
     rho = np.hypot(p[:, 0], p[:, 1])
     _fit_bins(p, order, starts, rho, tuple(float(v) for v in prm), ground)
-    if opt.column_cell > 0.0:
-        ground &= ~overhung(p, opt.column_cell, opt.max_step)
+    if opt.column_radius > 0.0:
+        ground &= ~overhung(p, opt.column_radius, opt.max_step)
     out[finite] = ground
     return out

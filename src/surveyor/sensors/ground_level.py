@@ -131,12 +131,46 @@ def height_above_local_ground(points: F64, cell: float) -> F64:
     return out
 
 
-def overhung(points: F64, cell: float, height: float) -> Mask:
-    """(N,) True where a point of the same ``cell``-sized xy column stands more than ``height``
-    above the point: the foot of a wall, a pole or a box, not open ground."""
-    if len(points) == 0:
-        return np.zeros(0, dtype=bool)
-    col = cell_ids(points[:, :2], cell)
-    top = np.full(int(col.max()) + 1, -np.inf)
-    np.maximum.at(top, col, points[:, 2])
-    return top[col] - points[:, 2] > height
+@njit(cache=True)
+def _overhung(xy, z, ix, iy, keys, order, starts, width, radius, height, out):  # pragma: no cover
+    r2 = radius * radius
+    for i in range(xy.shape[0]):
+        for a in range(ix[i] - 1, ix[i] + 2):
+            for b in range(iy[i] - 1, iy[i] + 2):
+                key = a * width + b
+                c = np.searchsorted(keys, key)
+                if c >= keys.shape[0] or keys[c] != key:
+                    continue
+                for m in range(starts[c], starts[c + 1]):
+                    j = order[m]
+                    if z[j] - z[i] > height:
+                        dx = xy[j, 0] - xy[i, 0]
+                        dy = xy[j, 1] - xy[i, 1]
+                        if dx * dx + dy * dy < r2:
+                            out[i] = True
+                            break
+                if out[i]:
+                    break
+            if out[i]:
+                break
+
+
+def overhung(points: F64, radius: float, height: float) -> Mask:
+    """(N,) True where another point within ``radius`` (horizontal) stands more than ``height``
+    above the point: the foot of a wall, a pole or a box, not open ground. The rings of a
+    spinning LiDAR fire at one azimuth, so a vertical surface stacks its points."""
+    n = len(points)
+    out = np.zeros(n, dtype=bool)
+    if n == 0:
+        return out
+    xy = np.ascontiguousarray(points[:, :2], dtype=np.float64)
+    cells = np.floor(xy / radius).astype(np.int64)
+    cells -= cells.min(axis=0) - 1
+    width = int(cells[:, 1].max()) + 2
+    flat = cells[:, 0] * width + cells[:, 1]
+    order = np.argsort(flat, kind="stable")
+    keys, starts = np.unique(flat[order], return_index=True)
+    starts = np.append(starts, n).astype(np.int64)
+    z = np.ascontiguousarray(points[:, 2], dtype=np.float64)
+    _overhung(xy, z, cells[:, 0], cells[:, 1], keys, order, starts, width, radius, height, out)
+    return out
