@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 
 from surveyor.core.errors import MissingDependencyError
 from surveyor.core.messages import PointCloud
-from surveyor.sensors.ground_don import DonGroundOptions, don_ground
+from surveyor.sensors.ground_don import DonGroundOptions, _eig_sym3, _null_vector, don_ground
 from surveyor.sensors.ground_grid import GridGroundOptions, grid_ground
 from surveyor.sensors.ground_level import level_rotation, overhung
 from surveyor.sensors.ground_patchwork import patchwork_ground
@@ -87,8 +88,9 @@ def test_boxes_poles_and_walls_are_obstacles(fn) -> None:
     st.floats(-0.1, 0.1),
 )
 def test_tilted_plane_is_ground_and_levelled(roll_deg, pitch_deg, height, grade):
-    # a plane seen from a tilted sensor (a robot on a slope), with a gentle ramp ahead
-    scene = _open_scene(ramp=(5.0, 30.0, grade), curb=(100.0, 0.0), hill=(0.0, 0.0, 0.0, 1.0))
+    # a plane seen from a tilted sensor (a robot on a slope), with a gentle ramp beyond the
+    # 15 m the levelling looks at
+    scene = _open_scene(ramp=(16.0, 40.0, grade), curb=(100.0, 0.0), hill=(0.0, 0.0, 0.0, 1.0))
     pts, _ = lidar_cloud(scene, height=height, azimuth_step_deg=1.0)
     r, p = math.radians(roll_deg), math.radians(pitch_deg)
     rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
@@ -162,3 +164,19 @@ def test_overhung_marks_the_foot_of_a_column() -> None:
 def test_bad_grid_options_raise() -> None:
     with pytest.raises(ValueError, match="zone_edges"):
         grid_ground(np.zeros((5, 3)), GridGroundOptions(zone_edges=(1.0, 5.0), sectors=(4, 4)))
+
+
+@settings(max_examples=60, deadline=None)
+@given(hnp.arrays(np.float64, (6, 3), elements=st.floats(-3.0, 3.0)))
+def test_closed_form_eigen_matches_numpy(a) -> None:
+    cov = a.T @ a  # symmetric positive semi-definite
+    vals = np.linalg.eigvalsh(cov)
+    got = np.array(_eig_sym3(cov))
+    scale = max(1.0, vals[-1])
+    np.testing.assert_allclose(got, vals, atol=1e-7 * scale)
+    for lam in (got[0], got[2]):
+        gap = np.min(np.abs(np.delete(vals, np.argmin(np.abs(vals - lam))) - lam))
+        if gap > 1e-3 * scale:  # a distinct eigenvalue has a well-defined eigenvector
+            v = _null_vector(cov, lam)
+            assert abs(np.linalg.norm(v) - 1.0) < 1e-9
+            assert np.linalg.norm(cov @ v - lam * v) < 1e-5 * scale

@@ -86,12 +86,12 @@ class DonGroundOptions(BaseModel):
     )  # fmt: skip
     max_radius: float = Field(3.0, gt=0.0, description="Cap on both radii (m), for far points.")
     voxel: float = Field(
-        0.15, gt=0.0, description="Normals are computed on a voxel-grid sample of the cloud "
+        0.2, gt=0.0, description="Normals are computed on a voxel-grid sample of the cloud "
         "(centroids) of this size (m) and given to every point of the voxel: the rings are "
         "dense along azimuth, so this bounds the neighbours without losing the ring spacing."
     )  # fmt: skip
     neighbours: int = Field(
-        64, ge=4, description="Nearest voxels asked for per normal (the large radius cuts them)."
+        32, ge=4, description="Nearest voxels asked for per normal (the large radius cuts them)."
     )  # fmt: skip
     line_ratio: float = Field(
         0.02, gt=0.0, lt=1.0, description="A neighbourhood whose second eigenvalue is below "
@@ -132,36 +132,93 @@ def voxel_centroids(points: F64, size: float) -> tuple[F64, NDArray[np.int64]]:
 
 
 @njit(cache=True)
+def _null_vector(a, lam):  # pragma: no cover - numba
+    """Unit vector v with (a − lam·I) v ≈ 0: the longest cross product of two rows."""
+    a00, a11, a22 = a[0, 0] - lam, a[1, 1] - lam, a[2, 2] - lam
+    a01, a02, a12 = a[0, 1], a[0, 2], a[1, 2]
+    # rows r0 = (a00, a01, a02), r1 = (a01, a11, a12), r2 = (a02, a12, a22)
+    c = np.empty((3, 3))
+    c[0, 0], c[0, 1], c[0, 2] = a01 * a12 - a02 * a11, a02 * a01 - a00 * a12, a00 * a11 - a01 * a01
+    c[1, 0], c[1, 1], c[1, 2] = a01 * a22 - a02 * a12, a02 * a02 - a00 * a22, a00 * a12 - a01 * a02
+    c[2, 0], c[2, 1], c[2, 2] = a11 * a22 - a12 * a12, a12 * a02 - a01 * a22, a01 * a12 - a11 * a02
+    best, best_n = 0, -1.0
+    for i in range(3):
+        n = c[i, 0] ** 2 + c[i, 1] ** 2 + c[i, 2] ** 2
+        if n > best_n:
+            best, best_n = i, n
+    if best_n <= 0.0:
+        return np.array([0.0, 0.0, 1.0])
+    return c[best] / math.sqrt(best_n)
+
+
+@njit(cache=True)
+def _eig_sym3(a):  # pragma: no cover - numba
+    """Eigenvalues (ascending) of a symmetric 3x3 matrix, closed form (trigonometric)."""
+    q = (a[0, 0] + a[1, 1] + a[2, 2]) / 3.0
+    p1 = a[0, 1] ** 2 + a[0, 2] ** 2 + a[1, 2] ** 2
+    p2 = (a[0, 0] - q) ** 2 + (a[1, 1] - q) ** 2 + (a[2, 2] - q) ** 2 + 2.0 * p1
+    if p2 <= 1e-30:
+        return q, q, q
+    p = math.sqrt(p2 / 6.0)
+    b00, b11, b22 = (a[0, 0] - q) / p, (a[1, 1] - q) / p, (a[2, 2] - q) / p
+    b01, b02, b12 = a[0, 1] / p, a[0, 2] / p, a[1, 2] / p
+    det = (
+        b00 * (b11 * b22 - b12 * b12)
+        - b01 * (b01 * b22 - b12 * b02)
+        + b02 * (b01 * b12 - b11 * b02)
+    )
+    r = min(1.0, max(-1.0, det / 2.0))
+    phi = math.acos(r) / 3.0
+    hi = q + 2.0 * p * math.cos(phi)
+    lo = q + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
+    return lo, 3.0 * q - hi - lo, hi
+
+
+@njit(cache=True)
 def _normal(pts, nbr, dist, radius, top, line_ratio, out):  # pragma: no cover - numba
-    c = np.zeros(3)
     m = 0
+    sx = sy = sz = sxx = sxy = sxz = syy = syz = szz = 0.0
     for k in range(nbr.shape[0]):
-        if dist[k] <= radius and pts[nbr[k], 2] <= top:
-            c += pts[nbr[k]]
+        j = nbr[k]
+        if dist[k] <= radius and pts[j, 2] <= top:
+            x = pts[j, 0]
+            y = pts[j, 1]
+            z = pts[j, 2]
+            sx += x
+            sy += y
+            sz += z
+            sxx += x * x
+            sxy += x * y
+            sxz += x * z
+            syy += y * y
+            syz += y * z
+            szz += z * z
             m += 1
     if m < 2:
         out[:] = np.nan
         return
-    c /= m
-    cov = np.zeros((3, 3))
-    for k in range(nbr.shape[0]):
-        if dist[k] <= radius and pts[nbr[k], 2] <= top:
-            d = pts[nbr[k]] - c
-            cov += np.outer(d, d)
-    vals, vecs = np.linalg.eigh(cov)
-    if m < 3 or vals[1] < line_ratio * vals[2]:
-        u = vecs[:, 2]  # the line: the most level normal is the vertical minus its u part
-        n = np.array([0.0, 0.0, 1.0]) - u[2] * u
-        norm = math.sqrt(n[0] ** 2 + n[1] ** 2 + n[2] ** 2)
+    cx, cy, cz = sx / m, sy / m, sz / m
+    cov = np.empty((3, 3))
+    cov[0, 0] = sxx / m - cx * cx
+    cov[0, 1] = cov[1, 0] = sxy / m - cx * cy
+    cov[0, 2] = cov[2, 0] = sxz / m - cx * cz
+    cov[1, 1] = syy / m - cy * cy
+    cov[1, 2] = cov[2, 1] = syz / m - cy * cz
+    cov[2, 2] = szz / m - cz * cz
+    lo, mid, hi = _eig_sym3(cov)
+    if m < 3 or mid < line_ratio * hi:
+        u = _null_vector(cov, hi)  # the line: the most level normal is the vertical minus u
+        nx, ny, nz = -u[2] * u[0], -u[2] * u[1], 1.0 - u[2] * u[2]
+        norm = math.sqrt(nx * nx + ny * ny + nz * nz)
         if norm < 1e-9:
-            out[:] = np.array([1.0, 0.0, 0.0])
+            out[0], out[1], out[2] = 1.0, 0.0, 0.0
             return
-        n /= norm
+        out[0], out[1], out[2] = nx / norm, ny / norm, nz / norm
     else:
-        n = vecs[:, 0].copy()
-    if n[2] < 0.0:
-        n = -n
-    out[:] = n
+        n = _null_vector(cov, lo)
+        out[0], out[1], out[2] = n[0], n[1], n[2]
+    if out[2] < 0.0:
+        out[:] = -out
 
 
 @njit(cache=True)
