@@ -132,14 +132,16 @@ def height_above_local_ground(points: F64, cell: float) -> F64:
 
 
 @njit(cache=True)
-def _overhung(xy, z, ix, iy, keys, order, starts, width, radius, height, out):  # pragma: no cover
+def _overhung(
+    xy, z, ix, iy, keys, order, starts, top, width, radius, height, out
+):  # pragma: no cover
     r2 = radius * radius
     for i in range(xy.shape[0]):
         for a in range(ix[i] - 1, ix[i] + 2):
             for b in range(iy[i] - 1, iy[i] + 2):
                 key = a * width + b
                 c = np.searchsorted(keys, key)
-                if c >= keys.shape[0] or keys[c] != key:
+                if c >= keys.shape[0] or keys[c] != key or top[c] - z[i] <= height:
                     continue
                 for m in range(starts[c], starts[c + 1]):
                     j = order[m]
@@ -172,5 +174,7 @@ def overhung(points: F64, radius: float, height: float) -> Mask:
     keys, starts = np.unique(flat[order], return_index=True)
     starts = np.append(starts, n).astype(np.int64)
     z = np.ascontiguousarray(points[:, 2], dtype=np.float64)
-    _overhung(xy, z, cells[:, 0], cells[:, 1], keys, order, starts, width, radius, height, out)
+    top = np.maximum.reduceat(z[order], starts[:-1])  # highest point of each cell
+    args = (keys, order, starts, top, width, radius, height, out)
+    _overhung(xy, z, cells[:, 0], cells[:, 1], *args)
     return out
