@@ -1,0 +1,1 @@
+"""3D mapping: the OctoMap-compatible occupancy octree (issue 16)."""
