@@ -7,7 +7,7 @@ DATA   ?= ../shared/data
 .PHONY: install demo test lint format bench bench-info bench-slam2d bench-odometry bench-fusion \
 	bench-sensors bench-filters bench-localization bench-localize-logs bench-localize-sim bench-fuzz \
 	bench-long-run bench-planners bench-navigation bench-baselines bench-map-measure \
-	bench-map-compare bench-lidar-imu bench-robustness bench-multi-trajectory clean
+	bench-map-compare bench-lidar-imu bench-robustness bench-multi-trajectory bench-octree clean
 
 install: $(VENV)/.installed
 
@@ -93,6 +93,9 @@ bench-multi-trajectory: install
 
 bench-robustness: install
 	$(PY) benchmarks/bench_robustness.py --data $(DATA)
+
+bench-octree: install
+	$(PY) benchmarks/bench_octree.py --data $(DATA)
 
 clean:
 	rm -rf $(VENV) demo_out .pytest_cache .ruff_cache

@@ -126,7 +126,7 @@ def update_keys_kernel(
     """``update_cell`` for each row of ``keys`` (N,3) in order, ``deltas`` (N,) float32."""
     for i in range(keys.shape[0]):
         if needs_room(codes, meta, ROOM):
-            codes, vals, stamps = rehash(codes, vals, stamps, meta, 3 * meta[0] + ROOM)
+            codes, vals, stamps = rehash(codes, vals, stamps, meta, meta[0] + ROOM)
         update_cell(
             codes,
             vals,

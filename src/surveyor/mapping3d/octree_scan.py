@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from surveyor.mapping3d.octree_kernels import ROOM, update_cell
-from surveyor.mapping3d.octree_table import KEY_OFFSET, needs_room, rehash
+from surveyor.mapping3d.octree_table import COARSE, KEY_OFFSET, needs_room, rehash
 
 # scan statistics (indices into the int64 array insert_scan_kernel returns)
 NONFINITE, OUT_OF_BOUNDS, CLIPPED, OCCUPIED, FREE = 0, 1, 2, 3, 4
@@ -160,28 +160,32 @@ def _first_visit(bits: np.ndarray, box: np.ndarray, x: int, y: int, z: int) -> i
     return 1
 
 
-@njit(cache=True, inline="always")
-def _visit(
-    codes, vals, stamps, meta, depth_count, bits, box, x, y, z, delta, stamp, cmin, cmax
+@njit(cache=True)
+def _free_ray(
+    codes, vals, stamps, meta, depth_count, bits, box, buf, m, miss, stamp, cmin, cmax
 ) -> int:  # noqa: ANN001
-    """``update_cell`` once per scan: the box's bit set, or the stamp outside the box."""
-    first = _first_visit(bits, box, x, y, z)
-    if first == 0:
-        return 0
-    return update_cell(
-        codes,
-        vals,
-        stamps,
-        meta,
-        depth_count,
-        x,
-        y,
-        z,
-        delta,
-        stamp if first < 0 else 0,
-        cmin,
-        cmax,
-    )
+    """The misses of one ray's cells ``buf[:m]`` (the table has room for them); how many
+    cells were updated."""
+    n = 0
+    for j in range(m):
+        x, y, z = buf[j, 0], buf[j, 1], buf[j, 2]
+        first = _first_visit(bits, box, x, y, z)
+        if first != 0:
+            n += update_cell(
+                codes,
+                vals,
+                stamps,
+                meta,
+                depth_count,
+                x,
+                y,
+                z,
+                miss,
+                stamp if first < 0 else 0,
+                cmin,
+                cmax,
+            )
+    return n
 
 
 @njit(cache=True)
@@ -228,23 +232,13 @@ def insert_scan_kernel(
             stats[OUT_OF_BOUNDS] += 1
             continue
         if needs_room(codes, meta, ROOM):
-            codes, vals, stamps = rehash(codes, vals, stamps, meta, 3 * meta[0] + ROOM)
-        stats[OCCUPIED] += _visit(
-            codes,
-            vals,
-            stamps,
-            meta,
-            depth_count,
-            bits,
-            box,
-            k[0],
-            k[1],
-            k[2],
-            hit,
-            stamp,
-            cmin,
-            cmax,
-        )
+            codes, vals, stamps = rehash(codes, vals, stamps, meta, meta[0] + ROOM)
+        first = _first_visit(bits, box, k[0], k[1], k[2])
+        if first != 0:
+            s = stamp if first < 0 else 0
+            stats[OCCUPIED] += update_cell(
+                codes, vals, stamps, meta, depth_count, k[0], k[1], k[2], hit, s, cmin, cmax
+            )
     ko = np.empty(3, dtype=np.int64)
     if not _point_key(origin, inv_res, ko):
         return codes, vals, stamps, stats
@@ -259,25 +253,12 @@ def insert_scan_kernel(
         if need > buf.shape[0]:
             buf = np.empty((2 * need, 3), dtype=np.int64)
         m = ray_keys(origin, end, ko, k, res, buf)
-        for j in range(m):
-            if needs_room(codes, meta, ROOM):
-                codes, vals, stamps = rehash(codes, vals, stamps, meta, 3 * meta[0] + ROOM)
-            stats[FREE] += _visit(
-                codes,
-                vals,
-                stamps,
-                meta,
-                depth_count,
-                bits,
-                box,
-                buf[j, 0],
-                buf[j, 1],
-                buf[j, 2],
-                miss,
-                stamp,
-                cmin,
-                cmax,
-            )
+        per_cell = ROOM if meta[COARSE] > 0 else 1
+        if needs_room(codes, meta, m * per_cell):
+            codes, vals, stamps = rehash(codes, vals, stamps, meta, meta[0] + m * per_cell)
+        stats[FREE] += _free_ray(
+            codes, vals, stamps, meta, depth_count, bits, box, buf, m, miss, stamp, cmin, cmax
+        )
     return codes, vals, stamps, stats
 
 

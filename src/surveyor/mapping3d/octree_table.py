@@ -32,7 +32,7 @@ MIN_CAPACITY = 1024
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
 _MIX2 = np.uint64(0x94D049BB133111EB)
 _LOW16 = np.uint64(0xFFFF)
-_BLOCK = np.uint64(0xFFFFFFFCFFFCFFFC)  # a code without the low 2 bits of each key
+BLOCK_BITS = 1
 
 
 @njit(cache=True, inline="always")
@@ -56,18 +56,20 @@ def unpack(code: np.uint64) -> tuple[int, int, int, int]:
 
 @njit(cache=True, inline="always")
 def _slot(code: np.uint64, mask: int) -> int:
-    """Home slot: a hash of the 4x4x4-cell block, then the cell's place in the block, so the
-    eight cells of a block share one cache line of codes."""
+    """Home slot: a hash of the cell's block of BLOCK_BITS bits per axis, then the cell's
+    place in the block, so cells of a block share cache lines."""
+    m = np.uint64((1 << BLOCK_BITS) - 1)
+    b = np.uint64(BLOCK_BITS)
     local = (
-        (code & np.uint64(3))
-        | ((code >> np.uint64(14)) & np.uint64(12))
-        | ((code >> np.uint64(28)) & np.uint64(48))
+        (code & m)
+        | (((code >> np.uint64(16)) & m) << b)
+        | (((code >> np.uint64(32)) & m) << (b + b))
     )
-    h = code & _BLOCK  # splitmix64's finaliser
+    h = code & ~(m | (m << np.uint64(16)) | (m << np.uint64(32)))  # splitmix64's finaliser
     h = (h ^ (h >> np.uint64(30))) * _MIX1
     h = (h ^ (h >> np.uint64(27))) * _MIX2
     h ^= h >> np.uint64(31)
-    return np.int64(((h << np.uint64(6)) | local) & np.uint64(mask))
+    return np.int64(((h << (b * np.uint64(3))) | local) & np.uint64(mask))
 
 
 @njit(cache=True, inline="always")
