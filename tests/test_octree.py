@@ -250,3 +250,61 @@ def test_a_full_block_of_equal_cells_prunes_to_one_leaf_and_queries_through_it()
     assert t.occupancy_at(t.key_centres(np.array([[K0 + 1, K0 + 2, K0 + 3]])))[1][0] == np.float32(
         np.float32(logodds(0.7)) + np.float32(logodds(0.4))
     )
+
+
+def _room_scan(origin: np.ndarray, n: int, seed: int) -> np.ndarray:
+    """``n`` points on the inside of a 12 x 8 x 3 m box seen from ``origin``."""
+    rng = np.random.default_rng(seed)
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    lo, hi = np.array([-6.0, -4.0, 0.0]), np.array([6.0, 4.0, 3.0])
+    with np.errstate(divide="ignore"):
+        t = np.where(d > 0, (hi - origin) / d, (lo - origin) / d)
+    return origin + d * t.min(axis=1)[:, None]
+
+
+@pytest.mark.parametrize(("max_range", "discretize"), [(-1.0, False), (3.0, False), (-1.0, True)])
+def test_several_scans_give_octomaps_cells_and_values(max_range: float, discretize: bool) -> None:
+    """Three overlapping scans (OctoMap prunes between them, so later updates land in its
+    collapsed nodes; ours prunes after the second), with a max range or discretised."""
+    octomap = pytest.importorskip("octomap")
+    ours, om = tree(), octomap.OcTree(RES)
+    for i, o in enumerate(([0.31, 0.12, 1.1], [1.53, -0.71, 0.9], [-2.02, 1.48, 1.7])):
+        origin = np.array(o)
+        pts = _room_scan(origin, 4000, i)
+        ours.insert_scan(pts, origin, max_range=max_range, discretize=discretize)
+        om.insertPointCloud(pts, origin, maxrange=max_range, discretize=discretize)
+        if i == 1:
+            assert ours.prune() > 0
+    oc, ov = _octomap_cells(om)
+    keys, depth, lo = ours.leaves()
+    mc, mv = expand_leaves(pack_array(keys, depth), lo)
+    order_o, order_m = np.argsort(oc), np.argsort(mc)
+    assert np.array_equal(oc[order_o], mc[order_m])
+    assert np.array_equal(ov[order_o], mv[order_m])
+
+
+def test_a_scan_into_a_loaded_pruned_map_matches_octomap(data_dir: Path) -> None:
+    """geb079.bt has free space pruned up to depth 13: a scan's updates expand those leaves
+    along their paths, as OctoMap's updateNode does."""
+    octomap = pytest.importorskip("octomap")
+    from surveyor.io.octomap_bt import read_bt
+
+    path = need(data_dir / "3d/octomap/geb079.bt")
+    leaves = read_bt(path)
+    ours = OccupancyOctree.from_leaves(
+        leaves.keys, leaves.depth, leaves.log_odds, OctreeOptions(resolution=0.08)
+    )
+    om = octomap.OcTree(0.08)
+    assert om.readBinary(str(path).encode())
+    origin = np.array([2.0, 0.5, 1.0])
+    pts = _room_scan(origin, 3000, 7)
+    ours.insert_scan(pts, origin)
+    om.insertPointCloud(pts, origin)
+    assert ours.leaf_depth_counts()[13] > 0  # coarse leaves away from the scan stay coarse
+    oc, ov = _octomap_cells(om)
+    keys, depth, lo = ours.leaves()
+    mc, mv = expand_leaves(pack_array(keys, depth), lo)
+    order_o, order_m = np.argsort(oc), np.argsort(mc)
+    assert np.array_equal(oc[order_o], mc[order_m])
+    assert np.array_equal(ov[order_o], mv[order_m])
