@@ -7,7 +7,8 @@ DATA   ?= ../shared/data
 .PHONY: install demo test lint format bench bench-info bench-slam2d bench-odometry bench-fusion \
 	bench-sensors bench-filters bench-localization bench-localize-logs bench-localize-sim bench-fuzz \
 	bench-long-run bench-planners bench-navigation bench-baselines bench-map-measure \
-	bench-map-compare bench-lidar-imu bench-robustness bench-multi-trajectory bench-lidar-odometry clean
+	bench-map-compare bench-lidar-imu bench-robustness bench-multi-trajectory bench-lidar-odometry \
+	bench-octree bench-ground-removal bench-map3d clean
 
 install: $(VENV)/.installed
 
@@ -96,6 +97,15 @@ bench-robustness: install
 
 bench-lidar-odometry: install
 	$(PY) benchmarks/bench_lidar_odometry.py --data $(DATA)
+
+bench-octree: install
+	$(PY) benchmarks/bench_octree.py --data $(DATA)
+
+bench-ground-removal: install
+	$(PY) benchmarks/bench_ground_removal.py
+
+bench-map3d: install
+	$(PY) benchmarks/bench_map3d.py --data $(DATA)
 
 clean:
 	rm -rf $(VENV) demo_out .pytest_cache .ruff_cache
