@@ -19,6 +19,7 @@ from surveyor.cli import (
     eval_cmd,
     info_cmd,
     localize_cmd,
+    map3d_cmd,
     map_cmd,
     measure_cmd,
     navigate_cmd,
@@ -65,6 +66,7 @@ sim_cmd.register(app)
 trajectory_cmd.register(app)
 navigate_cmd.register(app)
 map_cmd.register(app)
+map3d_cmd.register(app)
 measure_cmd.register(app)
 localize_cmd.register(app)
 odometry_cmd.register(app)
