@@ -77,6 +77,7 @@ class LidarOdometry:
         self._delta = np.eye(4)  # motion over the last frame interval
         self._dt: float | None = None  # that interval (s), when stamps are given
         self._stamp: float | None = None
+        self.sweep_motion: np.ndarray | None = None  # the last sweep's motion, when deskewed
 
     @property
     def last_pose(self) -> np.ndarray:
@@ -192,13 +193,23 @@ class LidarOdometry:
     def _deskewed(
         self, pts: np.ndarray, times: np.ndarray | None, delta: np.ndarray, stamp: float | None
     ) -> np.ndarray:
+        self.sweep_motion = None
         if not self.poses or not self._will_deskew(times):
             return pts
         sweep = delta
         span = float(times.max() - times.min())
         if stamp is not None and self._stamp is not None and stamp > self._stamp and span > 0:
             sweep = scale_motion(delta, span / (stamp - self._stamp))  # a sweep's worth of motion
+        self.sweep_motion = sweep
         return deskew(pts, times, sweep)
+
+    def deskew_as_last(self, points: np.ndarray, times: np.ndarray | None) -> np.ndarray:
+        """``points`` of the last registered sweep at full resolution, deskewed with the motion
+        that sweep's map update used (unchanged when it was not deskewed)."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        if self.sweep_motion is None or times is None or len(times) != len(pts):
+            return pts
+        return deskew(pts, times, self.sweep_motion)
 
     def _will_deskew(self, times: np.ndarray | None) -> bool:
         return self.options.deskew and times is not None and len(times) > 0

@@ -8,7 +8,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from surveyor.mapping3d.lidar_odometry_options import LidarOdometryOptions
 from surveyor.mapping3d.octree_options import OctreeOptions
-from surveyor.sensors.ground_removal import GroundOptions
+from surveyor.sensors.ground_removal import GroundRemovalOptions
 
 
 class _Section(BaseModel):
@@ -44,6 +44,17 @@ class TerrainOptions(_Section):
         gt=0.0,
         description="s: with given poses, a scan between two poses further apart than this has "
         "no pose (skipped, counted) rather than a guessed one.",
+    )
+
+
+class GroundOptions(_Section):
+    enabled: bool = Field(
+        True,
+        description="Mark the ground points of every scan (cloud.ply's ground flag, the 2D "
+        "projection of the rest).",
+    )
+    removal: GroundRemovalOptions = Field(
+        default_factory=GroundRemovalOptions, description="How ground points are found."
     )
 
 

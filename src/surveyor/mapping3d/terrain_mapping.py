@@ -100,8 +100,8 @@ class TerrainMapper:
         assert self.odometry is not None
         prior = self.imu.rotation_since(stamp) if self.imu is not None else None
         pose = self.odometry.register_frame(pts, times, stamp, rotation_prior=prior)
-        self.stats.registration_iterations.append(self.odometry.last.iterations)
-        frame = np.asarray(self.odometry.last.deskewed, np.float64)  # sensor frame, at stamp
+        self.stats.registration_iterations.append(self.odometry.diagnostics[-1].iterations)
+        frame = self.odometry.deskew_as_last(pts, times)  # full resolution, at the stamp
         return pose, se3.transform_points(pose, frame).astype(np.float32)
 
     def _given_pose(self, stamp: float, pts: F32, times: F64 | None) -> tuple[F64, F32]:
@@ -128,10 +128,10 @@ class TerrainMapper:
     def _ground(self, pose: F64, world: F32) -> NDArray[np.bool_]:
         """Ground points of a scan, judged in a frame at the sensor with z along gravity."""
         g = self.cfg.ground
-        if g.method == "none" or not len(world):
+        if not g.enabled or not len(world):
             return np.zeros(len(world), bool)
         level = np.asarray(world, np.float64) - pose[:3, 3]
-        return ground_mask(level, g)
+        return ground_mask(level, g.removal)
 
     def trajectory(self) -> Trajectory:
         """The sensor pose at every scan's stamp."""
