@@ -2,8 +2,8 @@
 away from the constant-velocity prediction so far.
 
 The deviation of one frame is its translation plus the largest displacement its rotation
-causes at ``max_range`` (``2 r sin(θ/2)``); frames that barely moved are left out so standing
-still does not shrink the threshold to nothing. The threshold σ is the root mean square of the
+causes at ``max_range`` (``2 r sin(θ/2)``); deviations under ``min_motion`` are left out (as
+KISS-ICP), so smooth driving and standing still do not shrink the threshold below the noise. The threshold σ is the root mean square of the
 deviations kept, or ``initial_threshold`` before the first is kept.
 """
 
@@ -38,9 +38,9 @@ class AdaptiveThreshold:
         return float(np.linalg.norm(delta[:3, 3]) + 2.0 * self.max_range * math.sin(theta / 2))
 
     def update(self, prediction: np.ndarray, estimate: np.ndarray, motion: float) -> None:
-        """Record one frame: its deviation counts when the frame moved ``motion`` (m, its
-        translation plus rotation reach) more than ``min_motion``."""
-        if motion > self.min_motion:
-            dev = self.deviation(prediction, estimate)
+        """Record one frame: its deviation counts when it exceeds ``min_motion``; ``motion`` (the
+        frame's own translation plus rotation reach) is not used by this rule."""
+        dev = self.deviation(prediction, estimate)
+        if dev > self.min_motion:
             self._sum_sq += dev * dev
             self._count += 1

@@ -70,8 +70,9 @@ class LidarOdometryOptions(BaseModel):
     min_motion: float = Field(
         0.1,
         ge=0.0,
-        description="A frame's deviation from the prediction updates σ only when the frame "
-        "moved more than this (m, translation plus rotation reach at max_range).",
+        description="A frame's deviation from the prediction (m, translation plus rotation "
+        "reach at max_range) updates σ only when larger than this, as KISS-ICP: the many "
+        "near-perfect predictions of smooth driving would otherwise shrink σ below the noise.",
     )
     fixed_threshold: float | None = Field(
         None,
@@ -85,10 +86,10 @@ class LidarOdometryOptions(BaseModel):
         "Gaussian's mass).",
     )
     kernel_factor: float = Field(
-        1.0 / 3.0,
+        1.0,
         gt=0.0,
-        description="Scale c of the Geman-McClure kernel as a fraction of σ; smaller trusts "
-        "only the closest pairs.",
+        description="Scale c of the Geman-McClure kernel as a fraction of σ (KISS-ICP: σ); "
+        "smaller trusts only the closest pairs and makes each frame's pose noisier.",
     )
 
     recovery_inliers: float = Field(

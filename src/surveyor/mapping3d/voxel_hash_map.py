@@ -32,6 +32,7 @@ def _add(
     counts: np.ndarray,
     cell_keys: np.ndarray,
     n_voxels: int,
+    min_d2: float,
 ) -> int:
     cap = slots.shape[1]
     for idx in range(points.shape[0]):
@@ -47,7 +48,17 @@ def _add(
             n_voxels += 1
         else:
             s = values[pos]
-            if counts[s] < cap:
+            if counts[s] >= cap:
+                continue
+            near = False
+            for m in range(counts[s]):  # keep a voxel's points spread over it
+                dx = slots[s, m, 0] - points[idx, 0]
+                dy = slots[s, m, 1] - points[idx, 1]
+                dz = slots[s, m, 2] - points[idx, 2]
+                if dx * dx + dy * dy + dz * dz < min_d2:
+                    near = True
+                    break
+            if not near:
                 slots[s, counts[s]] = points[idx]
                 counts[s] += 1
     return n_voxels
@@ -144,6 +155,10 @@ class VoxelHashMap:
         self.voxel_size = float(voxel_size)
         self.inv_size = 1.0 / self.voxel_size
         self.max_points_per_voxel = int(max_points_per_voxel)
+        # A point closer than this to one already in its voxel adds nothing: the voxel's
+        # points spread over it (voxel / sqrt(max points), as KISS-ICP), so later frames keep
+        # filling it where earlier ones left gaps instead of being refused by a full voxel.
+        self.min_spacing = self.voxel_size / np.sqrt(self.max_points_per_voxel)
         self.n_voxels = 0
         self._allocate(1024)
 
@@ -177,7 +192,7 @@ class VoxelHashMap:
             self._allocate(max(2 * self.slots.shape[0], self.n_voxels + pts.shape[0]))
         self.n_voxels = _add(
             pts, self.inv_size, self.keys, self.values, self.slots, self.counts,
-            self.cell_keys, self.n_voxels,
+            self.cell_keys, self.n_voxels, self.min_spacing**2,
         )  # fmt: skip
 
     def remove_far(self, origin: np.ndarray, radius: float) -> None:
