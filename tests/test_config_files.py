@@ -19,6 +19,7 @@ from surveyor.core.config_docs import (
 )
 from surveyor.core.errors import ConfigError
 from surveyor.mapping.map_config import MapConfig
+from surveyor.mapping3d.map3d_config import Map3dConfig
 from surveyor.odometry.fusion_config import FusionConfig
 from surveyor.pipelines.profiles import (
     AUTO,
@@ -28,7 +29,11 @@ from surveyor.pipelines.profiles import (
     with_profile,
 )
 
-SHIPPED = [("default.yaml", MapConfig), ("odometry.yaml", FusionConfig)]
+SHIPPED = [
+    ("default.yaml", MapConfig),
+    ("odometry.yaml", FusionConfig),
+    ("map3d.yaml", Map3dConfig),
+]
 
 
 @pytest.mark.parametrize(("name", "model"), SHIPPED)

@@ -14,7 +14,7 @@ if TYPE_CHECKING:
 
 app = typer.Typer(no_args_is_help=True)
 
-JOBS = {"map": "default.yaml", "odometry": "odometry.yaml"}
+JOBS = {"map": "default.yaml", "odometry": "odometry.yaml", "map3d": "map3d.yaml"}
 
 
 def _model(job: str) -> type[BaseModel]:
@@ -26,6 +26,10 @@ def _model(job: str) -> type[BaseModel]:
         from surveyor.odometry.fusion_config import FusionConfig
 
         return FusionConfig
+    if job == "map3d":
+        from surveyor.mapping3d.map3d_config import Map3dConfig
+
+        return Map3dConfig
     raise typer.BadParameter(f"no job {job!r} (jobs: {', '.join(JOBS)})")
 
 
@@ -35,7 +39,7 @@ def _echo(text: str) -> None:
 
 @app.command("show")
 def show(
-    job: Annotated[str, typer.Option(metavar="JOB", help="map or odometry.")] = "map",
+    job: Annotated[str, typer.Option(metavar="JOB", help="map, odometry or map3d.")] = "map",
     profile: Annotated[
         str | None, typer.Option(metavar="NAME", help="A profile to apply (map).")
     ] = None,
@@ -62,7 +66,9 @@ def show(
 
 
 @app.command("keys")
-def keys(job: Annotated[str, typer.Option(metavar="JOB", help="map or odometry.")] = "map") -> None:
+def keys(
+    job: Annotated[str, typer.Option(metavar="JOB", help="map, odometry or map3d.")] = "map",
+) -> None:
     """List every option as a dotted key with its meaning."""
     from surveyor.core.config import config_keys
     from surveyor.core.config_docs import config_text, read_comments

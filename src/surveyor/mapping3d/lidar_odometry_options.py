@@ -103,11 +103,7 @@ class LidarOdometryOptions(BaseModel):
     )
 
     @model_validator(mode="after")
-    def _derive_sizes(self) -> Self:
-        if self.voxel_size is None:
-            self.voxel_size = self.max_range / 100.0
-        if self.map_radius is None:
-            self.map_radius = self.max_range
+    def _check_ranges(self) -> Self:
         if self.min_range >= self.max_range:
             raise ValueError(f"min_range {self.min_range} must be below max_range {self.max_range}")
         return self
@@ -115,11 +111,9 @@ class LidarOdometryOptions(BaseModel):
     @property
     def voxel(self) -> float:
         """The map voxel edge (m), derived when it was not given."""
-        assert self.voxel_size is not None
-        return self.voxel_size
+        return self.max_range / 100.0 if self.voxel_size is None else self.voxel_size
 
     @property
     def radius(self) -> float:
         """The map radius (m), derived when it was not given."""
-        assert self.map_radius is not None
-        return self.map_radius
+        return self.max_range if self.map_radius is None else self.map_radius

@@ -39,6 +39,12 @@ class TerrainOptions(_Section):
     cloud_voxel: float = Field(
         0.05, gt=0.0, description="m: the accumulated cloud (cloud.ply) keeps one point per voxel."
     )
+    prune_every: int = Field(
+        100,
+        ge=0,
+        description="Prune the octree (merge 8 equal children into one leaf, as OctoMap) every "
+        "this many scans, so free space stays coarse in memory; 0: only before writing.",
+    )
     max_pose_gap: float = Field(
         0.5,
         gt=0.0,

@@ -86,6 +86,9 @@ class TerrainMapper:
         keep = voxel_filter_indices(world, self.cfg.octree.resolution)
         rng = self.cfg.terrain.insert_max_range
         self.octree.insert_scan(world[keep], origin, max_range=rng if rng > 0 else None)
+        every = self.cfg.terrain.prune_every
+        if every > 0 and (self.stats.scans + 1) % every == 0:
+            self.octree.prune()  # memory: free space collapses into coarse leaves
         self.cloud.add(world, ground.astype(np.uint8))
         self.stamps.append(float(stamp))
         self.poses.append(pose)

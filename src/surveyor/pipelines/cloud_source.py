@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from surveyor.core.errors import InputError
 from surveyor.core.messages import Imu, PointCloud
+from surveyor.io.kitti_files import read_kitti_times
 from surveyor.io.log_reader import LogReader, open_log, topic_list
 from surveyor.io.read_report import ReadReport
 
@@ -148,7 +149,7 @@ class CloudSource:
         return CloudFrame(index, float(msg.stamp), pts, times, msg.frame_id, record)
 
     def _kitti_frames(self) -> Iterator[CloudFrame]:
-        from surveyor.io.point_files import read_kitti_bin
+        from surveyor.io.kitti_files import read_kitti_bin
 
         assert self._stamps is not None
         n = 0
@@ -179,10 +180,7 @@ def _kitti_stamps(seq: Path, folder: Path, n: int) -> NDArray[np.float64]:
     """Sweep stamps from the sequence's ``times.txt`` (one per sweep), else every 0.1 s."""
     for cand in (seq / "times.txt", folder / "times.txt", folder.parent / "times.txt"):
         if cand.is_file():
-            try:
-                t = np.loadtxt(cand, dtype=np.float64, ndmin=1)
-            except ValueError as e:
-                raise InputError(str(cand), f"not one time per line: {e}") from None
+            t = read_kitti_times(cand)
             if len(t) < n:
                 raise InputError(str(cand), f"{len(t)} times for {n} sweeps")
             return t[:n]

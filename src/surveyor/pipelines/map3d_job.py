@@ -24,7 +24,7 @@ import numpy as np
 from surveyor.core.errors import InputError
 from surveyor.core.messages import Imu
 from surveyor.core.trajectory import Trajectory
-from surveyor.io.octomap_bt import write_bt
+from surveyor.io.octomap_bt import OctreeLeaves, write_bt
 from surveyor.io.ply_files import write_ply
 from surveyor.mapping3d.map3d_config import Map3dConfig
 from surveyor.mapping3d.terrain_mapping import PoseUnavailable, TerrainMapper
@@ -143,7 +143,8 @@ def write_products(
     products.trajectory(traj, "trajectory.tum", header=f"{source}: LiDAR pose at each scan stamp")
     phase("map.bt")
     tree.prune()
-    write_bt(products.path("map.bt"), tree.to_bt())
+    leaves = OctreeLeaves(tree.resolution, *tree.leaves())
+    write_bt(products.path("map.bt"), leaves, tree.threshold_log)
     products.record("map.bt")
     phase("cloud.ply")
     pts, ground = mapper.cloud.cloud()
@@ -154,11 +155,13 @@ def write_products(
     phase("report.json")
     products.config(cfg)
     occ, _ = tree.occupied_centers()
+    bounds = tree.bounds()
     report["octree"] = {
         "resolution_m": cfg.octree.resolution,
         "leaves": tree.num_leaves,
         "occupied_leaves": int(len(occ)),
-        "bounds_m": [list(map(float, b)) for b in tree.bounds()],
+        "bounds_m": None if bounds is None else [[float(v) for v in b] for b in bounds],
+        "memory_mb": tree.memory_bytes / 1e6,
     }
     report["cloud_points"] = int(len(pts))
     report["products"] = [p.name for p in products.written] + ["report.json"]
