@@ -3,8 +3,9 @@ away from the constant-velocity prediction so far.
 
 The deviation of one frame is its translation plus the largest displacement its rotation
 causes at ``max_range`` (``2 r sin(θ/2)``); deviations under ``min_motion`` are left out (as
-KISS-ICP), so smooth driving and standing still do not shrink the threshold below the noise. The threshold σ is the root mean square of the
-deviations kept, or ``initial_threshold`` before the first is kept.
+KISS-ICP), so smooth driving and standing still do not shrink the threshold below the noise.
+The threshold σ is the root mean square of the deviations kept, or ``initial_threshold``
+before the first is kept.
 """
 
 from __future__ import annotations
