@@ -14,10 +14,17 @@ WORLD = street(np.random.default_rng(11))
 
 
 def _turn(rotation_prior: bool, recovery_inliers: float) -> np.ndarray:
-    """Position errors (m) over a drive that goes straight, then turns 50 °/s at once."""
+    """Position errors (m) over a drive that goes straight, then turns 50 °/s at once.
+
+    The kernel is the tight one (σ/3): straight driving never deviates enough to shrink σ from
+    its initial 2 m, and at the default kernel (σ) the first turning sweep, deskewed as if
+    straight, pulls every pose 0.2 m off whatever the prior."""
     rng = np.random.default_rng(13)
     steps = [motion(0.5, 0.0)] * 3 + [motion(0.5, 5.0)] * 4
-    odo = LidarOdometry(LidarOdometryOptions(max_range=50.0, recovery_inliers=recovery_inliers))
+    opt = LidarOdometryOptions(
+        max_range=50.0, recovery_inliers=recovery_inliers, kernel_factor=1.0 / 3.0
+    )
+    odo = LidarOdometry(opt)
     start = pose = motion(-10.0, 0.0, up=1.8)
     errors = []
     for k, step in enumerate(steps):
@@ -32,8 +39,10 @@ def _turn(rotation_prior: bool, recovery_inliers: float) -> np.ndarray:
 def test_an_imu_rotation_prior_carries_a_sudden_turn() -> None:
     """The constant-velocity prediction misses the turn by 5° a frame; the gyro's increment
     (rotation_prior) does not, so the odometry stays on the truth without any retry."""
-    assert _turn(rotation_prior=True, recovery_inliers=0.0).max() < 0.04
-    assert _turn(rotation_prior=False, recovery_inliers=0.0)[-1] > 0.1
+    with_prior = _turn(rotation_prior=True, recovery_inliers=0.0)
+    without = _turn(rotation_prior=False, recovery_inliers=0.0)
+    assert with_prior.max() < 0.04
+    assert without[-1] > 0.05 and without[-1] > 2.5 * with_prior[-1]
 
 
 def test_without_an_imu_a_wide_retry_recovers_the_turn() -> None:

@@ -27,13 +27,21 @@ def test_downsample_of_nothing_is_nothing() -> None:
 
 def test_voxels_keep_at_most_max_points_and_the_first_ones() -> None:
     m = VoxelHashMap(1.0, 5)
-    pts = np.column_stack([np.linspace(0.01, 0.99, 12), np.full(12, 0.5), np.full(12, 0.5)])
+    # the 8 corners of a cube inside one voxel: all further apart than voxel / sqrt(5)
+    pts = np.array([[x, y, z] for x in (0.05, 0.95) for y in (0.05, 0.95) for z in (0.05, 0.95)])
     m.add_points(pts)
     m.add_points(pts + [3.0, 0.0, 0.0])
     assert len(m) == 2
     got = m.points()
     assert len(got) == 10
     np.testing.assert_allclose(got[:5], pts[:5])
+
+
+def test_a_point_near_one_of_its_voxel_adds_nothing() -> None:
+    m = VoxelHashMap(1.0, 20)  # spacing 1 / sqrt(20) = 0.224 m
+    m.add_points(np.array([[0.5, 0.5, 0.5]]))
+    m.add_points(np.array([[0.6, 0.5, 0.5], [0.5, 0.5, 0.8]]))  # 0.1 m: refused; 0.3 m: kept
+    np.testing.assert_allclose(m.points(), [[0.5, 0.5, 0.5], [0.5, 0.5, 0.8]])
 
 
 def test_far_voxels_are_removed_and_the_rest_still_found() -> None:
