@@ -70,12 +70,12 @@ def test_nearest_matches_a_kd_tree_within_the_search_ball(
     """Exact within min(radius, voxel size): the search covers every voxel the ball touches."""
     rng = np.random.default_rng(seed)
     pts = rng.uniform(-5, 5, (3000, 3))
-    m = VoxelHashMap(size, 1000)  # no voxel fills up: the map holds every point
+    m = VoxelHashMap(size, 1000)  # no voxel fills up (points closer than the spacing are not kept)
     m.add_points(pts)
     q = rng.uniform(-6, 6, (300, 3))
     r = min(radius, size)
     _, dist = m.nearest(q, r)
-    d_ref, _ = cKDTree(pts).query(q, distance_upper_bound=r)
+    d_ref, _ = cKDTree(m.points()).query(q, distance_upper_bound=r)
     np.testing.assert_allclose(dist, d_ref, atol=1e-12)
 
 
