@@ -37,8 +37,9 @@ def room_cloud(position: np.ndarray, yaw: float, columns: int = 360) -> np.ndarr
     o = np.broadcast_to(position, dw.shape)
     lo, hi = ROOM
     with np.errstate(divide="ignore", invalid="ignore"):
-        walls = np.nanmin(np.where(dw > 0, (hi - o) / dw, (lo - o) / dw), axis=1)
-    t = np.minimum(walls, _box_entry(o, dw, *PILLAR))
+        to_wall = np.where(dw > 0, (hi - o) / dw, np.where(dw < 0, (lo - o) / dw, np.inf))
+        walls = to_wall.min(axis=1)
+    t = np.minimum(walls, _box_entry(o, dw, *PILLAR))  # a closed room: every ray hits
     return (d * t[:, None]).astype(np.float32)
 
 

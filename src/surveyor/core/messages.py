@@ -92,6 +92,7 @@ class PointCloud:
     intensity: F32 | None = None
     ring: NDArray[np.uint16] | None = None
     times: F64 | None = None  # per-point offset (s) from ``stamp``
+    dropped: int = 0  # points of the record left out as non-finite (NaN/inf coordinates)
 
 
 @dataclass(slots=True)

@@ -52,6 +52,7 @@ class DecodedCloud:
     intensity: NDArray[np.float32] | None
     ring: NDArray[np.uint16] | None
     times: NDArray[np.float64] | None  # offsets (s) from the stamp
+    dropped: int = 0  # points left out for a non-finite coordinate
 
 
 @dataclass(frozen=True, slots=True)
@@ -202,4 +203,5 @@ def decode_pointcloud2(data: Any, lay: CloudLayout, stamp_ns_: int = 0) -> Decod
         intensity=None if inten is None else inten.astype(np.float32),
         ring=None if ring is None else ring.astype(np.uint16),
         times=None if raw_t is None else point_time_offsets(raw_t, stamp_ns_),
+        dropped=n - len(pts),
     )

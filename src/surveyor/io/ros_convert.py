@@ -130,6 +130,7 @@ def convert_pointcloud2(m: Any) -> Converted:
             intensity=d.intensity,
             ring=d.ring,
             times=d.times,
+            dropped=d.dropped,
         ),
     )
 

@@ -36,6 +36,13 @@ class TerrainOptions(_Section):
         "(their endpoint is not marked); ≤ 0: no limit. Far rays cost the most cells and are "
         "the least accurate.",
     )
+    ground_guard_max: float = Field(
+        3.0,
+        ge=0.0,
+        description="m: the longest stretch before a ground point its free-space ray leaves "
+        "uncleared (the ray skims the ground there; see TerrainMapper._ray_ends); 0: clear "
+        "every ray to its endpoint, as OctoMap.",
+    )
     cloud_voxel: float = Field(
         0.05, gt=0.0, description="m: the accumulated cloud (cloud.ply) keeps one point per voxel."
     )

@@ -80,26 +80,35 @@ class OccupancyOctree:
         origin: F64 | F32,
         max_range: float | None = None,
         discretize: bool = False,
+        ray_ends: F64 | F32 | None = None,
     ) -> ScanInsertion:
         """OctoMap's ``insertPointCloud(points, origin, max_range)``: ``points`` (N,3) in the
         map frame, ``origin`` (3,) the sensor there. ``max_range`` None takes the options'
         (-1 = none). ``discretize`` casts one ray per endpoint cell, to its centre (OctoMap's
-        ``discretize`` flag; faster for dense clouds). Returns the counts (also kept as
-        ``last_insertion``)."""
+        ``discretize`` flag; faster for dense clouds). ``ray_ends`` (N,3), nearer the origin
+        than their points, end the free-space rays there instead (the cells between stay as
+        they were). Returns the counts (also kept as ``last_insertion``)."""
         pts = np.ascontiguousarray(np.asarray(points, dtype=np.float32).reshape(-1, 3))
         org = np.ascontiguousarray(np.asarray(origin, dtype=np.float32).reshape(3))
         n = pts.shape[0]
+        ends = pts if ray_ends is None else np.asarray(ray_ends, dtype=np.float32).reshape(-1, 3)
+        if len(ends) != n:
+            raise ValueError(f"{len(ends)} ray ends for {n} points")
         if discretize:
             pts = self._cell_centres_of(pts)
+            ends = pts if ray_ends is None else ends
         rng = float(self.options.max_range if max_range is None else max_range)
         self._scans += 1
         stamp = (self._scans - 1) % 255 + 1
         if stamp == 1:
             self._stamps[:] = 0
-        pts = pts[S.ray_order(pts, org)]
+        order = S.ray_order(pts, org)
+        pts = pts[order]
+        ends = np.ascontiguousarray(ends[order])
         self._codes, self._vals, self._stamps, stats = S.insert_scan_kernel(
             *self._table(),
             pts,
+            ends,
             org,
             rng,
             self.resolution,

@@ -196,6 +196,7 @@ def insert_scan_kernel(
     meta: np.ndarray,
     depth_count: np.ndarray,
     points: np.ndarray,
+    ray_ends: np.ndarray,
     origin: np.ndarray,
     max_range: float,
     res: float,
@@ -207,7 +208,9 @@ def insert_scan_kernel(
     max_bits: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Insert one scan: ``points`` (N,3) float32 in the map frame, ``origin`` (3,) float32.
-    Endpoints first (hits), then the rays (misses, skipping cells this scan already updated:
+    Endpoints first (hits), then the rays to ``ray_ends`` (N,3; ``points`` for OctoMap's
+    behaviour, nearer to keep the cells before a point from being cleared) (misses, skipping
+    cells this scan already updated:
     a bit per cell of the scan's box of at most ``max_bits`` cells, a stamp outside it).
     Returns the table's arrays and the counts (see NONFINITE ... FREE)."""
     stats = np.zeros(5, dtype=np.int64)
@@ -246,7 +249,7 @@ def insert_scan_kernel(
     for i in range(n):
         if not valid[i]:
             continue
-        _ray_end(points[i], origin, max_range, end)
+        _ray_end(ray_ends[i], origin, max_range, end)
         if not _point_key(end, inv_res, k):
             continue
         need = abs(k[0] - ko[0]) + abs(k[1] - ko[1]) + abs(k[2] - ko[2]) + 2

@@ -44,6 +44,7 @@ class ScanOutcome:
     points: int  # points placed
     ground: int  # of which ground
     inserted: int  # points inserted into the octree (one per octree cell)
+    ground_mask: NDArray[np.bool_]  # (N,) per input point: True for ground
 
 
 @dataclass
@@ -85,7 +86,10 @@ class TerrainMapper:
         origin = pose[:3, 3]
         keep = voxel_filter_indices(world, self.cfg.octree.resolution)
         rng = self.cfg.terrain.insert_max_range
-        self.octree.insert_scan(world[keep], origin, max_range=rng if rng > 0 else None)
+        ends = self._ray_ends(world[keep], origin, ground[keep])
+        self.octree.insert_scan(
+            world[keep], origin, max_range=rng if rng > 0 else None, ray_ends=ends
+        )
         every = self.cfg.terrain.prune_every
         if every > 0 and (self.stats.scans + 1) % every == 0:
             self.octree.prune()  # memory: free space collapses into coarse leaves
@@ -97,7 +101,7 @@ class TerrainMapper:
         s.points += len(world)
         s.ground_points += int(ground.sum())
         s.inserted_points += len(keep)
-        return ScanOutcome(pose, len(world), int(ground.sum()), len(keep))
+        return ScanOutcome(pose, len(world), int(ground.sum()), len(keep), ground)
 
     def _registered(self, stamp: float, pts: F32, times: F64 | None) -> tuple[F64, F32]:
         assert self.odometry is not None
@@ -127,6 +131,25 @@ class TerrainMapper:
             sel = slot == k
             out[sel] = se3.transform_points(at[k], pts[sel])
         return pose, out
+
+    def _ray_ends(self, pts: F32, origin: F64, ground: NDArray[np.bool_]) -> F32 | None:
+        """Where each free-space ray stops. A ray to a ground point skims the ground before
+        it: over the last ``res / sin(elevation)`` metres it is within one cell of the surface,
+        and clearing those cells would erase ground that other scans hit (OctoMap's grazing
+        erosion); those rays stop short by that much (at most ``ground_guard_max`` m). Rays to
+        other points run to their endpoint, as in OctoMap."""
+        t = self.cfg.terrain
+        if t.ground_guard_max <= 0 or not ground.any():
+            return None
+        d = np.asarray(pts, np.float64) - origin
+        r = np.linalg.norm(d, axis=1)
+        sin_elev = np.abs(d[:, 2]) / np.maximum(r, 1e-9)
+        res = self.cfg.octree.resolution
+        short = np.where(
+            ground, np.minimum(res / np.maximum(sin_elev, 1e-6), t.ground_guard_max), 0.0
+        )
+        scale = np.clip(1.0 - short / np.maximum(r, 1e-9), 0.0, 1.0)
+        return (origin + d * scale[:, None]).astype(np.float32)
 
     def _ground(self, pose: F64, world: F32) -> NDArray[np.bool_]:
         """Ground points of a scan, judged in a frame at the sensor with z along gravity."""

@@ -138,8 +138,11 @@ class CloudSource:
     def _frame(self, msg: PointCloud, index: int, record: str) -> CloudFrame | None:
         pts = np.asarray(msg.points, dtype=np.float32).reshape(-1, 3)
         ok = _finite(pts)
+        if msg.dropped:  # the decoder already left them out
+            self.report.skipped["non-finite points dropped"] += msg.dropped
         if not ok.any():
-            self.report.skip("cloud without a finite point", record, f"{len(pts)} points")
+            total = len(pts) + msg.dropped
+            self.report.skip("cloud without a finite point", record, f"{total} points")
             return None
         times = None if msg.times is None else np.asarray(msg.times, np.float64)
         if not ok.all():

@@ -27,12 +27,14 @@ from surveyor.core.trajectory import Trajectory
 from surveyor.io.octomap_bt import OctreeLeaves, write_bt
 from surveyor.io.ply_files import write_ply
 from surveyor.mapping3d.map3d_config import Map3dConfig
-from surveyor.mapping3d.terrain_mapping import PoseUnavailable, TerrainMapper
-from surveyor.pipelines.cloud_source import CloudSource
+from surveyor.mapping3d.terrain_mapping import PoseUnavailable, ScanOutcome, TerrainMapper
+from surveyor.pipelines.cloud_source import CloudFrame, CloudSource
 from surveyor.pipelines.products import Products
 
 # progress(phase, done, total, log_seconds): total ≤ 0 when unknown
 Progress = Callable[[str, int, int, float], None]
+# observer(frame, outcome): every mapped scan, e.g. for an evaluation against labels
+Observer = Callable[[CloudFrame, ScanOutcome], None]
 MAX_LISTED_PROBLEMS = 20
 
 
@@ -48,6 +50,7 @@ def _feed(
     mapper: TerrainMapper,
     progress: Progress | None,
     stop: Callable[[], bool] | None,
+    observer: Observer | None = None,
 ) -> tuple[float, float, bool]:
     """Every item of ``src`` into ``mapper``; (first stamp, last stamp, interrupted)."""
     total = src.total_clouds
@@ -60,9 +63,12 @@ def _feed(
         first = item.stamp if first is None else first
         last = item.stamp
         try:
-            mapper.add_scan(item.stamp, item.points, item.times)
+            outcome = mapper.add_scan(item.stamp, item.points, item.times)
         except PoseUnavailable as e:
             src.report.skip("no pose for the scan", item.record, str(e))
+        else:
+            if observer is not None:
+                observer(item, outcome)
         done += 1
         if progress is not None:
             progress("mapping", done, total, (last - first))
@@ -77,6 +83,7 @@ def map_clouds(
     poses: Trajectory | None = None,
     progress: Progress | None = None,
     stop: Callable[[], bool] | None = None,
+    observer: Observer | None = None,
 ) -> tuple[TerrainMapper, dict[str, Any]]:
     """Map the clouds of ``path`` (see the module doc); the mapper and the run's report."""
     cfg = cfg or Map3dConfig()
@@ -84,7 +91,7 @@ def map_clouds(
     i = cfg.input
     with CloudSource(path, i.cloud_topic, i.imu_topic, i.use_imu) as src:
         mapper = TerrainMapper(cfg, poses)
-        first, last, interrupted = _feed(src, mapper, progress, stop)
+        first, last, interrupted = _feed(src, mapper, progress, stop, observer)
         rep = src.report
         report: dict[str, Any] = {
             "input": str(path),
@@ -164,8 +171,6 @@ def write_products(
         "memory_mb": tree.memory_bytes / 1e6,
     }
     report["cloud_points"] = int(len(pts))
-    report["products"] = [p.name for p in products.written] + ["report.json"]
-    products.report(report, newline=True)
     return products
 
 
@@ -193,14 +198,16 @@ def run_map3d(
     poses: Trajectory | None = None,
     progress: Progress | None = None,
     stop: Callable[[], bool] | None = None,
+    observer: Observer | None = None,
 ) -> Map3dRun:
     """Map ``path`` and write the products into ``out_dir`` (see the module doc)."""
     cfg = cfg or Map3dConfig()
     t0 = time.perf_counter()
-    mapper, report = map_clouds(path, cfg, poses, progress, stop)
+    mapper, report = map_clouds(path, cfg, poses, progress, stop, observer)
     products = write_products(
         out_dir, mapper, cfg, report, f"surveyor map3d {Path(path).name}", progress
     )
     report["wall_seconds_total"] = time.perf_counter() - t0
+    report["products"] = [p.name for p in products.written] + ["report.json"]
     products.report(report, newline=True)
     return Map3dRun(mapper, report, products)
