@@ -82,6 +82,14 @@ octree:  # the occupancy octree (OctoMap's semantics and defaults)
 
 terrain:  # how scans become the terrain map
   insert_max_range: 40.0  # m: rays longer than this are inserted as free space up to this range only (their endpoint is not marked); ≤ 0: no limit. Far rays cost the most cells and are the least accurate.
+  ground_guard_max: 3.0  # m: the longest stretch before a ground point its free-space ray leaves uncleared (the ray skims the ground there; see TerrainMapper._ray_ends); 0: clear every ray to its endpoint, as OctoMap.
   cloud_voxel: 0.05  # m: the accumulated cloud (cloud.ply) keeps one point per voxel.
   prune_every: 100  # Prune the octree (merge 8 equal children into one leaf, as OctoMap) every this many scans, so free space stays coarse in memory; 0: only before writing.
   max_pose_gap: 0.5  # s: with given poses, a scan between two poses further apart than this has no pose (skipped, counted) rather than a guessed one.
+
+scan2d:
+  enabled: true  # Write scan2d.mcap: every scan's non-ground points as a LaserScan (/scan) in a level frame at the sensor, for the 2D stack (surveyor map DIR/scan2d.mcap).
+  z_min: -1.5  # m below the sensor: lower end of the height band projected.
+  z_max: 0.5  # m above the sensor: upper end of the height band projected.
+  angle_increment_deg: 0.25  # Angle between the virtual scan's beams (deg).
+  range_max: 40.0  # m: farther points are left out.

@@ -71,9 +71,28 @@ class GroundOptions(_Section):
     )
 
 
+class Scan2dOptions(_Section):
+    enabled: bool = Field(
+        True,
+        description="Write scan2d.mcap: every scan's non-ground points as a LaserScan (/scan) "
+        "in a level frame at the sensor, for the 2D stack (surveyor map DIR/scan2d.mcap).",
+    )
+    z_min: float = Field(
+        -1.5, description="m below the sensor: lower end of the height band projected."
+    )
+    z_max: float = Field(
+        0.5, description="m above the sensor: upper end of the height band projected."
+    )
+    angle_increment_deg: float = Field(
+        0.25, gt=0.0, description="Angle between the virtual scan's beams (deg)."
+    )
+    range_max: float = Field(40.0, gt=0.0, description="m: farther points are left out.")
+
+
 class Map3dConfig(_Section):
     input: Map3dInput = Field(default_factory=Map3dInput)
     odometry: LidarOdometryOptions = Field(default_factory=LidarOdometryOptions)
     ground: GroundOptions = Field(default_factory=GroundOptions)
     octree: OctreeOptions = Field(default_factory=OctreeOptions)
     terrain: TerrainOptions = Field(default_factory=TerrainOptions)
+    scan2d: Scan2dOptions = Field(default_factory=Scan2dOptions)

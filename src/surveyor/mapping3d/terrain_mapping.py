@@ -12,6 +12,7 @@ own time. A scan whose stamp the trajectory does not cover is refused
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,18 +20,20 @@ from numpy.typing import NDArray
 
 from surveyor.core import se3
 from surveyor.core.errors import SurveyorError
-from surveyor.core.messages import Imu
+from surveyor.core.messages import Imu, LaserScan, PointCloud
 from surveyor.core.trajectory import Trajectory
 from surveyor.mapping3d.cloud_accumulator import CloudAccumulator
 from surveyor.mapping3d.imu_prior import ImuPrior
 from surveyor.mapping3d.lidar_odometry import LidarOdometry
 from surveyor.mapping3d.map3d_config import Map3dConfig
 from surveyor.mapping3d.octree import OccupancyOctree
+from surveyor.sensors.cloud_to_scan import VirtualScanOptions, cloud_to_scan
 from surveyor.sensors.ground_removal import ground_mask
 from surveyor.sensors.point_filters import voxel_filter_indices
 
 F64 = NDArray[np.float64]
 F32 = NDArray[np.float32]
+LEVEL_FRAME = "lidar_level"  # the virtual scans' frame: at the LiDAR, level, its heading
 TIME_BINS = 32  # per-point times are placed at the pose of one of this many sweep slices
 
 
@@ -45,6 +48,7 @@ class ScanOutcome:
     ground: int  # of which ground
     inserted: int  # points inserted into the octree (one per octree cell)
     ground_mask: NDArray[np.bool_]  # (N,) per input point: True for ground
+    scan2d: LaserScan | None = None  # the non-ground points as a level LaserScan
 
 
 @dataclass
@@ -101,7 +105,8 @@ class TerrainMapper:
         s.points += len(world)
         s.ground_points += int(ground.sum())
         s.inserted_points += len(keep)
-        return ScanOutcome(pose, len(world), int(ground.sum()), len(keep), ground)
+        scan = self._scan2d(stamp, pose, world, ground)
+        return ScanOutcome(pose, len(world), int(ground.sum()), len(keep), ground, scan)
 
     def _registered(self, stamp: float, pts: F32, times: F64 | None) -> tuple[F64, F32]:
         assert self.odometry is not None
@@ -131,6 +136,27 @@ class TerrainMapper:
             sel = slot == k
             out[sel] = se3.transform_points(at[k], pts[sel])
         return pose, out
+
+    def _scan2d(
+        self, stamp: float, pose: F64, world: F32, ground: NDArray[np.bool_]
+    ) -> LaserScan | None:
+        """The non-ground points in a level frame at the sensor (its yaw, no roll or pitch:
+        what a planar scanner on a level mount would see), as a LaserScan."""
+        o = self.cfg.scan2d
+        if not o.enabled:
+            return None
+        yaw = float(np.arctan2(pose[1, 0], pose[0, 0]))
+        c, s_ = np.cos(yaw), np.sin(yaw)
+        d = np.asarray(world, np.float64) - pose[:3, 3]
+        level = np.column_stack([c * d[:, 0] + s_ * d[:, 1], -s_ * d[:, 0] + c * d[:, 1], d[:, 2]])
+        opt = VirtualScanOptions(
+            z_min=o.z_min,
+            z_max=o.z_max,
+            angle_increment=math.radians(o.angle_increment_deg),
+            range_max=o.range_max,
+        )
+        cloud = PointCloud(stamp, LEVEL_FRAME, level.astype(np.float32))
+        return cloud_to_scan(cloud, opt, LEVEL_FRAME, keep=~ground)
 
     def _ray_ends(self, pts: F32, origin: F64, ground: NDArray[np.bool_]) -> F32 | None:
         """Where each free-space ray stops. A ray to a ground point skims the ground before

@@ -7,8 +7,9 @@ and IMU sample, in log order, to a :class:`~surveyor.mapping3d.terrain_mapping.T
 (pose by LiDAR odometry or from ``poses``, ground marked, octree and cloud updated as the scan
 arrives); then write ``map.bt`` (OctoMap binary), ``cloud.ply`` (x y z + ground flag),
 ``trajectory.tum`` (one row per scan: the LiDAR's pose), ``terrain_top.png``,
-``terrain_view.png``, ``config.yaml`` and ``report.json`` last. A stop request (Ctrl-C once)
-ends the reading and writes what was mapped so far.
+``terrain_view.png``, ``scan2d.mcap`` (the non-ground points of every scan as a level
+LaserScan on ``/scan``, for ``surveyor map``), ``config.yaml`` and ``report.json`` last. A stop
+request (Ctrl-C once) ends the reading and writes what was mapped so far.
 """
 
 from __future__ import annotations
@@ -22,10 +23,11 @@ from typing import Any
 import numpy as np
 
 from surveyor.core.errors import InputError
-from surveyor.core.messages import Imu
+from surveyor.core.messages import Imu, LaserScan, TransformStamped
 from surveyor.core.trajectory import Trajectory
 from surveyor.io.octomap_bt import OctreeLeaves, write_bt
 from surveyor.io.ply_files import write_ply
+from surveyor.io.ros2_mcap_writer import Ros2McapWriter
 from surveyor.mapping3d.map3d_config import Map3dConfig
 from surveyor.mapping3d.terrain_mapping import PoseUnavailable, ScanOutcome, TerrainMapper
 from surveyor.pipelines.cloud_source import CloudFrame, CloudSource
@@ -203,10 +205,30 @@ def run_map3d(
     """Map ``path`` and write the products into ``out_dir`` (see the module doc)."""
     cfg = cfg or Map3dConfig()
     t0 = time.perf_counter()
-    mapper, report = map_clouds(path, cfg, poses, progress, stop, observer)
+    scans: list[LaserScan] = []
+
+    def observe(frame: CloudFrame, outcome: ScanOutcome) -> None:
+        if outcome.scan2d is not None:
+            scans.append(outcome.scan2d)
+        if observer is not None:
+            observer(frame, outcome)
+
+    mapper, report = map_clouds(path, cfg, poses, progress, stop, observe)
     products = write_products(
         out_dir, mapper, cfg, report, f"surveyor map3d {Path(path).name}", progress
     )
+    if scans:
+        with Ros2McapWriter(products.path("scan2d.mcap")) as w:
+            # the scans' frame is at the robot (the LiDAR, level): base_link for the 2D stack
+            tf = TransformStamped(
+                scans[0].stamp, "base_link", scans[0].frame_id, np.zeros(3),
+                np.array([0.0, 0.0, 0.0, 1.0]), static=True,
+            )  # fmt: skip
+            w.write("/tf_static", [tf])
+            for scan in scans:
+                w.write("/scan", scan)
+        products.record("scan2d.mcap")
+        report["scan2d_scans"] = len(scans)
     report["wall_seconds_total"] = time.perf_counter() - t0
     report["products"] = [p.name for p in products.written] + ["report.json"]
     products.report(report, newline=True)
