@@ -87,7 +87,7 @@ terrain:  # how scans become the terrain map
   prune_every: 100  # Prune the octree (merge 8 equal children into one leaf, as OctoMap) every this many scans, so free space stays coarse in memory; 0: only before writing.
   max_pose_gap: 0.5  # s: with given poses, a scan between two poses further apart than this has no pose (skipped, counted) rather than a guessed one.
 
-scan2d:
+scan2d:  # the 2D projection of the non-ground points (scan2d.mcap)
   enabled: true  # Write scan2d.mcap: every scan's non-ground points as a LaserScan (/scan) in a level frame at the sensor, for the 2D stack (surveyor map DIR/scan2d.mcap).
   z_min: -1.5  # m below the sensor: lower end of the height band projected.
   z_max: 0.5  # m above the sensor: upper end of the height band projected.
