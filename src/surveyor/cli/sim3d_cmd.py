@@ -92,24 +92,13 @@ def _write_outputs(result: Sim3dResult, world: TerrainWorld, cfg: Sim3dConfig, o
 
 
 def _summary(result: Sim3dResult, out: Path, elapsed: float, occupied: int) -> None:
-    from rich.table import Table
+    from surveyor.cli.sim_cmd import print_run
 
-    table = Table(title=Text(f"{result.world} (seed {result.seed}, 3D)"))
-    table.add_column("topic")
-    table.add_column("messages", justify="right")
-    table.add_column("rate (Hz)", justify="right")
-    for topic, n in sorted(result.counts.items()):
-        rate = f"{(n - 1) / result.duration:.1f}" if result.duration > 0 and n > 1 else "-"
-        table.add_row(Text(topic), str(n), rate)
-    out_console.print(table)
+    title = f"{result.world} (seed {result.seed}, 3D)"
+    print_run(title, dict(result.counts), result.duration, result.path_length, elapsed)
     sweeps = len(result.labels)
     per = result.points / max(sweeps, 1)
     ground = result.ground_points / max(result.points, 1)
-    say(
-        f"duration {result.duration:.1f} s, path {result.path_length:.1f} m, "
-        f"simulated in {elapsed:.1f} s ({result.duration / max(elapsed, 1e-9):.0f}x real time)",
-        out=out_console,
-    )
     say(
         f"{sweeps} sweeps, {per:.0f} points each, {100 * ground:.0f} % ground; "
         f"{occupied} true occupied voxels, {len(result.observed_keys)} observed "

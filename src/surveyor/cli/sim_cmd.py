@@ -187,22 +187,30 @@ def _write_outputs(result: SimResult, out: Path) -> None:
         kidnap.unlink()
 
 
-def _summary(result: SimResult, out: Path, elapsed: float) -> None:
+def print_run(
+    title: str, counts: dict[str, int], duration: float, path_length: float, elapsed: float
+) -> None:
+    """A simulated log's topics (messages, rate) and its duration, path and speed."""
     from rich.table import Table
 
-    table = Table(title=Text(f"{result.world} (seed {result.seed}, {result.config.robot.kind})"))
+    table = Table(title=Text(title))
     table.add_column("topic")
     table.add_column("messages", justify="right")
     table.add_column("rate (Hz)", justify="right")
-    for topic, n in sorted(result.counts.items()):
-        rate = f"{(n - 1) / result.duration:.1f}" if result.duration > 0 and n > 1 else "-"
+    for topic, n in sorted(counts.items()):
+        rate = f"{(n - 1) / duration:.1f}" if duration > 0 and n > 1 else "-"
         table.add_row(Text(topic), str(n), rate)
     out_console.print(table)
     say(
-        f"duration {result.duration:.1f} s, path {result.path_length:.1f} m, "
-        f"simulated in {elapsed:.1f} s ({result.duration / max(elapsed, 1e-9):.0f}x real time)",
+        f"duration {duration:.1f} s, path {path_length:.1f} m, "
+        f"simulated in {elapsed:.1f} s ({duration / max(elapsed, 1e-9):.0f}x real time)",
         out=out_console,
     )
+
+
+def _summary(result: SimResult, out: Path, elapsed: float) -> None:
+    title = f"{result.world} (seed {result.seed}, {result.config.robot.kind})"
+    print_run(title, result.counts, result.duration, result.path_length, elapsed)
     if result.car_route:
         say("route: the world's car route (for Ackermann robots)", out=out_console)
     _print_extras(result)
