@@ -22,8 +22,11 @@ source voxel 1.5 m, threshold 3 m) against small_gicp ICP and GICP (0.25 m downs
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import os
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -34,6 +37,11 @@ from surveyor.mapping3d.lidar_odometry import LidarOdometry
 from surveyor.mapping3d.registration import align_points_to_map
 from surveyor.mapping3d.voxel_downsample import voxel_downsample
 from surveyor.mapping3d.voxel_hash_map import VoxelHashMap
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results_file import write_section  # noqa: E402
+
+SECTION = "## 3D LiDAR odometry (bench-lidar-odometry)"
 
 
 def read_kitti(d: Path) -> tuple[list[np.ndarray], np.ndarray]:
@@ -243,10 +251,31 @@ def main() -> None:
     ap.add_argument("--data", type=Path, default=Path("../shared/data"))
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    ap.add_argument("--no-write", action="store_true", help="do not update RESULTS.md")
     args = ap.parse_args()
-    res = run(args.data, args.repeat)
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        res = run(args.data, args.repeat)
+    text = buf.getvalue()
+    print(text, end="")
     if args.json:
         args.json.write_text(json.dumps(res, indent=1))
+    if not args.no_write:
+        head = (
+            "Command: `make bench-lidar-odometry` (`.venv/bin/python "
+            "benchmarks/bench_lidar_odometry.py --data ../shared/data`); "
+            f"{time.strftime('%Y-%m-%d')}, 2 cores shared with other jobs. Ours: "
+            "`LidarOdometry()` defaults; kiss-icp 1.3 defaults (voxel max_range / 100, 1 thread);"
+            " the KITTI poses are `poses_velo_frames000000-000005.DERIVED.txt`.\n\n"
+        )
+        out: list[str] = []
+        for ln in text.splitlines():  # tables set off by blank lines, text lines kept apart
+            table = ln.startswith("|")
+            if out and table != out[-1].startswith("|"):
+                out.append("")
+            out.append(ln)
+        body = "\n".join(out)
+        write_section(SECTION, head + body)
 
 
 if __name__ == "__main__":
