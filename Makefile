@@ -36,7 +36,8 @@ format: install
 bench: bench-info bench-slam2d bench-odometry bench-fusion bench-sensors bench-filters \
 	bench-localization bench-localize-logs bench-localize-sim bench-fuzz bench-long-run \
 	bench-planners bench-navigation bench-baselines bench-map-measure bench-map-compare \
-	bench-lidar-imu bench-robustness bench-multi-trajectory bench-lidar-odometry
+	bench-lidar-imu bench-robustness bench-multi-trajectory bench-lidar-odometry bench-octree \
+	bench-ground-removal bench-map3d
 
 bench-info: install
 	$(PY) benchmarks/bench_info.py --data $(DATA)
