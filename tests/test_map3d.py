@@ -167,7 +167,9 @@ def test_kitti_sweeps_map(data_dir: Path, tmp_path: Path) -> None:
     folder = data_dir / "3d" / "kitti"
     if not folder.is_dir():
         pytest.skip(f"no KITTI sweeps at {folder}")
-    cfg = Map3dConfig.model_validate({"ground": {"enabled": False}})
+    cfg = Map3dConfig.model_validate(  # the trajectory is what is checked: a light map
+        {"ground": {"enabled": False}, "terrain": {"insert_max_range": 15.0}}
+    )
     run = run_map3d(folder, tmp_path, cfg)
     assert run.report["input_kind"] == "kitti" and run.report["scans_mapped"] == 6
     traj = read_tum(tmp_path / "trajectory.tum")
