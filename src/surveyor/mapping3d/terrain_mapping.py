@@ -12,6 +12,7 @@ own time. A scan whose stamp the trajectory does not cover is refused
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass, field
 
@@ -19,9 +20,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from surveyor.core import se3
-from surveyor.core.errors import SurveyorError
-from surveyor.core.messages import Imu, LaserScan, PointCloud
+from surveyor.core.errors import SurveyorError, TransformError
+from surveyor.core.messages import Imu, LaserScan, PointCloud, TransformStamped
 from surveyor.core.trajectory import Trajectory
+from surveyor.core.transform_tree import TransformTree
 from surveyor.mapping3d.cloud_accumulator import CloudAccumulator
 from surveyor.mapping3d.imu_prior import ImuPrior
 from surveyor.mapping3d.lidar_odometry import LidarOdometry
@@ -70,6 +72,9 @@ class TerrainMapper:
         self.given = poses.sorted() if poses is not None else None
         self.odometry = None if poses is not None else LidarOdometry(cfg.odometry)
         self.imu = ImuPrior() if cfg.input.use_imu else None
+        self.mounts = TransformTree()
+        self._imu_frame = ""
+        self.imu_mount = ""  # how the IMU's rotations were turned into the LiDAR's
         self.stamps: list[float] = []
         self.poses: list[F64] = []
         self.stats = MapperStats()
@@ -78,10 +83,32 @@ class TerrainMapper:
         """An IMU sample: its gyro turns into the rotation prior of the next registration."""
         if self.imu is not None:
             self.imu.add(msg)
+            self._imu_frame = self._imu_frame or msg.frame_id
 
-    def add_scan(self, stamp: float, points: F32, times: F64 | None = None) -> ScanOutcome:
-        """Place, mark and insert one scan (sensor-frame points, all finite)."""
+    def add_transform(self, tf: TransformStamped) -> None:
+        """A static transform of the log: the mounts that turn the IMU's rotations into the
+        LiDAR's."""
+        if tf.static:
+            with contextlib.suppress(TransformError):  # a loop or self-edge: not a mount
+                self.mounts.add(tf)
+
+    def _resolve_imu_mount(self, lidar_frame: str) -> None:
+        """Once, at the first scan: the LiDAR ← IMU rotation from the static transforms (the
+        identity, said so in ``imu_mount``, when the log has no path between the frames)."""
+        if self.imu is None or self.imu_mount or not self._imu_frame or not lidar_frame:
+            return
+        try:
+            self.imu.r_li = self.mounts.lookup(lidar_frame, self._imu_frame)[:3, :3]
+            self.imu_mount = f"{self._imu_frame} → {lidar_frame} from the static transforms"
+        except TransformError:
+            self.imu_mount = f"{self._imu_frame} → {lidar_frame}: no transform, identity assumed"
+
+    def add_scan(
+        self, stamp: float, points: F32, times: F64 | None = None, frame_id: str = ""
+    ) -> ScanOutcome:
+        """Place, mark and insert one scan (sensor-frame points, all finite, in ``frame_id``)."""
         pts = np.asarray(points, np.float32).reshape(-1, 3)
+        self._resolve_imu_mount(frame_id)
         if self.given is not None:
             pose, world = self._given_pose(stamp, pts, times)
         else:

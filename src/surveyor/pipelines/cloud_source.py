@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from surveyor.core.errors import InputError
-from surveyor.core.messages import Imu, PointCloud
+from surveyor.core.messages import Imu, PointCloud, TransformStamped
 from surveyor.io.kitti_files import read_kitti_times
 from surveyor.io.log_reader import LogReader, open_log, topic_list
 from surveyor.io.read_report import ReadReport
@@ -57,6 +57,7 @@ class CloudSource:
         self._reader: LogReader | None = None
         self.cloud_topic: str | None = None
         self.imu_topic: str | None = None
+        self.tf_topics: list[str] = []
         if self.path.is_dir() and not (self.path / "metadata.yaml").exists():
             self._open_folder(cloud_topic, imu_topic, use_imu)
         else:
@@ -102,6 +103,8 @@ class CloudSource:
             raise
         self.cloud_topic = cloud_topic or clouds[0]
         self.imu_topic = (imu_topic or (imus[0] if imus else None)) if use_imu else None
+        # the mounts (IMU → LiDAR rotation): static transforms, wherever the log keeps them
+        self.tf_topics = [t.name for t in infos if t.kind == "TransformStamped"]
         self._reader = reader
         self._counts = {t.name: t.count for t in infos}
         self.report = reader.report
@@ -115,17 +118,22 @@ class CloudSource:
             return len(self._bins)
         return int(self._counts.get(self.cloud_topic or "", -1))
 
-    def items(self) -> Iterator[CloudFrame | Imu]:
-        """The clouds (and IMU samples) in log order."""
+    def items(self) -> Iterator[CloudFrame | Imu | TransformStamped]:
+        """The clouds (and IMU samples, static transforms) in log order."""
         if self.kind == "kitti":
             yield from self._kitti_frames()
             return
         assert self._reader is not None and self.cloud_topic is not None
         topics = [self.cloud_topic] + ([self.imu_topic] if self.imu_topic else [])
+        topics += self.tf_topics if self.imu_topic else []
         n = seen = 0
         for topic, msg in self._reader.messages(topics):
             if isinstance(msg, Imu):
                 yield msg
+                continue
+            if isinstance(msg, TransformStamped):
+                if msg.static:
+                    yield msg
                 continue
             if not isinstance(msg, PointCloud):
                 continue

@@ -62,10 +62,13 @@ def _feed(
         if isinstance(item, Imu):
             mapper.add_imu(item)
             continue
+        if isinstance(item, TransformStamped):
+            mapper.add_transform(item)
+            continue
         first = item.stamp if first is None else first
         last = item.stamp
         try:
-            outcome = mapper.add_scan(item.stamp, item.points, item.times)
+            outcome = mapper.add_scan(item.stamp, item.points, item.times, item.frame_id)
         except PoseUnavailable as e:
             src.report.skip("no pose for the scan", item.record, str(e))
         else:
@@ -101,6 +104,7 @@ def map_clouds(
             "cloud_topic": src.cloud_topic,
             "imu_topic": src.imu_topic,
             "pose_source": "given trajectory" if poses is not None else "lidar odometry",
+            "imu_mount": mapper.imu_mount or None,
             "records_read": dict(rep.read),
             "skipped": dict(rep.skipped),
             "problems": list(rep.problems[:MAX_LISTED_PROBLEMS]),
