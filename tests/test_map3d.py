@@ -115,9 +115,10 @@ def test_with_true_poses_the_terrain_map_scores_f1_over_0_9(sim3d: Path, tmp_pat
 
 def test_given_poses_place_scans_and_refuse_uncovered_stamps(sim3d: Path, tmp_path: Path) -> None:
     truth = read_tum(sim3d / "ground_truth_dense.tum")
-    cut = truth.subset(np.flatnonzero(truth.stamps <= truth.stamps[0] + SIM_SECONDS / 2))
-    write_tum(tmp_path / "half.tum", cut)
-    run = run_map3d(sim3d / "sim.mcap", tmp_path / "out", poses=read_tum(tmp_path / "half.tum"))
+    cut = truth.subset(np.flatnonzero(truth.stamps <= truth.stamps[0] + SIM_SECONDS / 4))
+    write_tum(tmp_path / "quarter.tum", cut)
+    cfg = Map3dConfig.model_validate({"ground": {"enabled": False}})  # the poses are checked
+    run = run_map3d(sim3d / "sim.mcap", tmp_path / "out", cfg, read_tum(tmp_path / "quarter.tum"))
     r = run.report
     assert r["pose_source"] == "given trajectory"
     assert r["skipped"]["no pose for the scan"] > 0
