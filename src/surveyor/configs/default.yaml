@@ -247,6 +247,7 @@ local_slam:  # matching each scan against the active submap (Cartographer's loca
 pose_graph:  # global SLAM: nodes and submaps in one pose graph, loop closure, sparse pose adjustment
   optimize_every_n_nodes: 90  # nodes between optimizations (0: only at the end)
   optimize_every_fraction: 0.05  # fraction of the graph's nodes between optimizations once that is more (flat cost on long runs; 0: fixed interval)
+  local_solve_above_nodes: 20000  # past this many nodes a periodic solve moves only the last two intervals' nodes and their submaps, the rest held (a huge graph's solve costs more than in proportion); the final solve covers all; 0: always all
   max_submaps_per_node: 3  # nearest finished submaps a new node is searched against
   max_old_nodes_per_submap: 60  # nodes (evenly spread) searched against a newly finished submap
   loop_closure_min_agreeing: 3  # matches that must agree on the correction to be accepted (1: every match)

@@ -25,16 +25,9 @@ from numpy.typing import NDArray
 from surveyor.core import se2
 from surveyor.core.arrays import F64
 from surveyor.mapping.pose_graph.closure_agreement import ClosureAgreement
-from surveyor.mapping.pose_graph.constraint_builder import (
-    ConstraintBuilder,
-)
+from surveyor.mapping.pose_graph.constraint_builder import ConstraintBuilder
 from surveyor.mapping.pose_graph.gap_search import GAP_SUBMAPS_FACTOR, UNKNOWN_TRAVEL, GapSearch
-from surveyor.mapping.pose_graph.graph_elements import (
-    Constraint,
-    Node,
-    SubmapEntry,
-    TrajectoryLink,
-)
+from surveyor.mapping.pose_graph.graph_elements import Constraint, Node, SubmapEntry, TrajectoryLink
 from surveyor.mapping.pose_graph.pose_graph_options import PoseGraphOptions
 from surveyor.mapping.pose_graph.problem_builder import build_problem
 from surveyor.mapping.pose_graph.search_distance import (
@@ -396,9 +389,11 @@ class PoseGraph:
         return bool(accepted)
 
     # --- optimization -----------------------------------------------------------------------
-    def problem(self) -> tuple[SpaProblem, int]:
-        """The sparse problem of the whole graph as it stands, and its number of submaps."""
-        g, gated = build_problem(self.submaps, self.nodes, self.constraints, self.options)
+    def problem(self, free_from: int | None = None) -> tuple[SpaProblem, int]:
+        """The sparse problem of the graph as it stands (only nodes from ``free_from`` on free,
+        see build_problem), and its number of submaps."""
+        c = self.constraints
+        g, gated = build_problem(self.submaps, self.nodes, c, self.options, free_from)
         if gated is not None:
             self.odometry_constraints_gated = gated
         return g, len(self.submaps)
@@ -410,8 +405,10 @@ class PoseGraph:
         if not self.constraints:
             return
         t0 = time.perf_counter()
-        g, n_sub = self.problem()
-        solve(g, self.options.final_solver if final else self.options.solver)
+        o, n = self.options, len(self.nodes)
+        local = not final and 0 < o.local_solve_above_nodes < n
+        g, n_sub = self.problem(n - 2 * self.solve_interval() if local else None)
+        solve(g, o.final_solver if final else o.solver)
         for k, s in enumerate(self.submaps):
             s.global_pose = g.poses[k].copy()
         for k, n in enumerate(self.nodes):

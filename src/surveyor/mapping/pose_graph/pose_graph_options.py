@@ -20,6 +20,12 @@ class PoseGraphOptions(BaseModel):
     # to at least this fraction of its nodes, which keeps the amortised cost per node flat (ours;
     # Cartographer solves at a fixed interval). 0 = always every optimize_every_n_nodes.
     optimize_every_fraction: float = Field(0.05, ge=0.0, lt=1.0)
+    # Even so one solve of a huge graph costs more than in proportion to its size (the sparse
+    # factorization fills in with its loop closures). Past this many nodes a periodic solve moves
+    # only the recent part (the last two solve intervals' nodes and their submaps), held by its
+    # constraints to the fixed rest, as localization in the map made so far; the final solve
+    # still covers the whole graph. 0 = every periodic solve covers the whole graph.
+    local_solve_above_nodes: int = Field(20000, ge=0)
     # Candidate selection (ours; Cartographer tries every submap in range through its sampler,
     # which in a building-sized map is most submaps for every node): the nearest few submaps
     # per new node, and an evenly spread subset of old nodes per newly finished submap.

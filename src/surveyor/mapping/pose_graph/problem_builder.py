@@ -38,9 +38,12 @@ def build_problem(
     nodes: Sequence[Node],
     constraints: Sequence[Constraint],
     o: ProblemWeights,
+    free_from_node: int | None = None,
 ) -> tuple[SpaProblem, int | None]:
     """The problem over the graph's current global poses, and how many odometry constraints the
-    gate left out (``None`` when no consecutive nodes both have odometry, or odometry is off)."""
+    gate left out (``None`` when no consecutive nodes both have odometry, or odometry is off).
+    With ``free_from_node`` only the nodes from that id on, and the submaps holding one of them,
+    move; the rest is held where it is."""
     n_sub = len(submaps)
     gated: int | None = None
     poses = np.vstack(
@@ -94,6 +97,9 @@ def build_problem(
             parts_h.append(np.zeros(len(both)))
     # Frozen submaps and nodes (a saved state added to) are held; else the first submap.
     fixed = np.array([s.frozen for s in submaps] + [n.frozen for n in nodes], dtype=bool)
+    if free_from_node is not None:
+        fixed[:n_sub] |= [not s.node_ids or max(s.node_ids) < free_from_node for s in submaps]
+        fixed[n_sub : n_sub + min(free_from_node, len(nodes))] = True
     if n_sub and not fixed.any():
         fixed[0] = True
     g = SpaProblem(
