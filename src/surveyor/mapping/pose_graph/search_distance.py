@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
-from scipy.sparse import coo_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from surveyor.core.arrays import F64
@@ -76,6 +76,9 @@ class GraphDistances:
         self._travel: list[float] = []
         # submap → (distances from its middle node to every node known then, nodes known)
         self._rows: dict[int, tuple[F64, int]] = {}
+        # submap → (the graph of the last full refresh, its middle node, nodes then): rows not
+        # asked for yet
+        self._pending: dict[int, tuple[csr_matrix, int, int]] = {}
 
     def add_node(self, step: float) -> None:
         """Append the next node, ``step`` metres after the previous one."""
@@ -92,14 +95,31 @@ class GraphDistances:
     ) -> None:
         """Recompute: ``submap_anchor`` maps submap → its middle node, ``ties`` are (node,
         submap) loop closures the current poses honour. ``only``: just these submaps' rows (a
-        submap that just finished), keeping the others — they stay valid until ties change."""
+        submap that just finished), keeping the others — they stay valid until ties change.
+
+        A full refresh only keeps the graph: each submap's row is computed from it the first
+        time a search asks (a long run has hundreds of submaps, and a periodic solve's refresh
+        of them all cost more than the solve); the answer is the same as computing it here."""
         n = len(self._travel)
+        sids = sorted(submap_anchor) if only is None else [s for s in only if s in submap_anchor]
         if only is None:
             self._rows = {}
-        sids = sorted(submap_anchor) if only is None else [s for s in only if s in submap_anchor]
+            self._pending = {}
         if n == 0 or not sids:
             return
-        t = np.asarray(self._travel)
+        g = self._graph(n, submap_anchor, ties)
+        if only is None:
+            self._pending = {s: (g, submap_anchor[s], n) for s in sids}
+            return
+        for s in sids:
+            self._pending.pop(s, None)
+            self._rows[s] = (self._row(g, submap_anchor[s]), n)
+
+    def _graph(
+        self, n: int, submap_anchor: dict[int, int], ties: list[tuple[int, int]]
+    ) -> csr_matrix:
+        """The travel chain of the first ``n`` nodes plus the honoured ties, as a sparse graph."""
+        t = np.asarray(self._travel[:n])
         # Zero-cost edges need a positive weight in a sparse graph: use a negligible one.
         steps = np.maximum(np.diff(t), 1e-9)
         rows = [np.arange(n - 1)]
@@ -120,17 +140,23 @@ class GraphDistances:
         lo, hi, w = lo[order], hi[order], w[order]
         first = np.ones(len(lo), dtype=bool)
         first[1:] = (lo[1:] != lo[:-1]) | (hi[1:] != hi[:-1])
-        g = coo_matrix((w[first], (lo[first], hi[first])), shape=(n, n)).tocsr()
-        sources = np.array([submap_anchor[s] for s in sids], dtype=np.int64)
-        dist = dijkstra(g, directed=False, indices=sources, limit=self.limit)
-        for k, s in enumerate(sids):
-            self._rows[s] = (dist[k], n)
+        return coo_matrix((w[first], (lo[first], hi[first])), shape=(n, n)).tocsr()
+
+    def _row(self, g: csr_matrix, anchor: int) -> F64:
+        return dijkstra(g, directed=False, indices=[anchor], limit=self.limit)[0]
+
+    def _entry(self, submap: int) -> tuple[F64, int] | None:
+        entry = self._rows.get(submap)
+        if entry is None and submap in self._pending:
+            g, anchor, n = self._pending.pop(submap)
+            entry = self._rows[submap] = (self._row(g, anchor), n)
+        return entry
 
     def distance(self, node: int, submap: int, anchor: int) -> float:
         """Graph distance between ``node`` and ``submap`` (whose middle node is ``anchor``)."""
         t = self._travel
         direct = abs(t[node] - t[anchor])
-        entry = self._rows.get(submap)
+        entry = self._entry(submap)
         if entry is None:
             return direct
         dist, known = entry
