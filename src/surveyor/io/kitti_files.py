@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from surveyor.core.errors import InputError
 from surveyor.io.point_files import PointData, read_bytes
+from surveyor.io.tum import read_kitti
 
 F64 = NDArray[np.float64]
 
@@ -49,13 +50,10 @@ def _to_4x4(rows: F64) -> F64:
 
 
 def read_kitti_poses(path: str | Path) -> F64:
-    """A KITTI poses file: (M, 4, 4) homogeneous matrices, one per non-empty line."""
-    p = Path(path)
-    text = read_bytes(p).decode("utf-8", errors="replace")
-    rows = [
-        _numbers(p, line, i + 1, 12) for i, line in enumerate(text.splitlines()) if line.strip()
-    ]
-    return _to_4x4(np.array(rows).reshape(-1, 12))
+    """A KITTI poses file: (M, 4, 4) homogeneous matrices, one per non-empty line (the
+    project's KITTI trajectory reader, :func:`surveyor.io.tum.read_kitti`, strict: a bad row
+    is an error here, since a sequence's poses pair with its sweeps by line)."""
+    return read_kitti(path, strict=True).matrices()
 
 
 def read_kitti_calib(path: str | Path, key: str = "Tr") -> F64:
