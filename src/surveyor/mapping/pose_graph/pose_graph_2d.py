@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 from surveyor.core import se2
 from surveyor.core.arrays import F64
 from surveyor.mapping.pose_graph.closure_agreement import ClosureAgreement
+from surveyor.mapping.pose_graph.closure_ties import RecentClosures, honoured_ties
 from surveyor.mapping.pose_graph.constraint_builder import ConstraintBuilder
 from surveyor.mapping.pose_graph.gap_search import GAP_SUBMAPS_FACTOR, UNKNOWN_TRAVEL, GapSearch
 from surveyor.mapping.pose_graph.graph_elements import Constraint, Node, SubmapEntry, TrajectoryLink
@@ -100,6 +101,7 @@ class PoseGraph:
         )
         self.gap_search = GapSearch(options.gap_search_nodes, options.gap_translation_noise)
         self._ties: list[tuple[int, int]] = []  # (node, submap) loop closures already optimized
+        self.recent = RecentClosures()  # and those found since the last solve
         # Trajectories after the first: where each started and when it was linked in.
         self.links: list[TrajectoryLink] = []
         # The trajectory nodes are added to (after frozen ones, surveyor map --add-to: the
@@ -301,6 +303,19 @@ class PoseGraph:
         if self.options.search_window.adaptive:
             self.distances.refresh(self._anchors(), self._ties, only)
 
+    def _guess_and_window(self, sid: int, nid: int) -> tuple[F64, tuple[float, float]]:
+        """Node ``nid`` in submap ``sid``'s frame and the search window around it: from a
+        closure of the submap since the last solve when nearer (pose_graph.closure_ties)."""
+        recent = self.recent.prediction(sid, nid, self.nodes, self.distances.travel)
+        if recent is not None:
+            near = window_for(recent[1], self.options.search_window, *self._max_window)
+            # No window is below the minimum: within 10 % of it, the graph distance is moot.
+            lowest = 1.1 * self.options.search_window.min_linear
+            if near[0] <= lowest or near[0] < self.search_window(sid, nid)[0]:
+                return recent[0], near
+        guess = se2.between(self.submaps[sid].global_pose, self.nodes[nid].global_pose)
+        return guess, self.search_window(sid, nid)
+
     def search_window(self, sid: int, nid: int) -> tuple[float, float]:
         """(linear, angular) half-widths of the loop-closure search of node ``nid`` in ``sid``."""
         ids = self.submaps[sid].node_ids
@@ -314,10 +329,8 @@ class PoseGraph:
     ) -> None:
         if sampled and not after_gap and not self.builder.sample(sid):
             return
-        entry = self.submaps[sid]
-        node = self.nodes[nid]
-        guess = se2.between(entry.global_pose, node.global_pose)
-        window = self.search_window(sid, nid)
+        entry, node = self.submaps[sid], self.nodes[nid]
+        guess, window = self._guess_and_window(sid, nid)
         if after_gap:
             window = self.gap_search.window(*window)
             self.gap_search.searches += 1
@@ -359,6 +372,7 @@ class PoseGraph:
             or m.score >= self.options.loop_closure_sure_score
         ):
             self.constraints.append(c)
+            self.recent.add([c])
             return
         self.verify_closure(c, se2.between(node.global_pose, matched))
 
@@ -386,6 +400,7 @@ class PoseGraph:
         mapping.pose_graph.closure_agreement); True when the group was accepted with it."""
         accepted = self.agreement.offer(c.submap_id if key is None else key, c, correction)
         self.constraints.extend(accepted)
+        self.recent.add(accepted)
         return bool(accepted)
 
     # --- optimization -----------------------------------------------------------------------
@@ -414,10 +429,15 @@ class PoseGraph:
         for k, n in enumerate(self.nodes):
             n.global_pose = g.poses[n_sub + k].copy()
         self.optimization_seconds.append(time.perf_counter() - t0)
-        self._after_optimization()
+        self._after_optimization(len(self.nodes))
 
-    def _after_optimization(self) -> None:
-        self._ties = self._honoured_loop_closures()
+    def _after_optimization(self, solved_nodes: int) -> None:
+        # Ties: the closures the optimized poses satisfy to well within the smallest window.
+        w = self.options.search_window
+        self._ties = honoured_ties(
+            self.constraints, self.submaps, self.nodes, 0.5 * w.min_linear, 0.5 * w.min_angular
+        )
+        self.recent.forget_solved(solved_nodes)
         self._refresh_distances()
 
     def _start_background_solve(self) -> None:
@@ -473,23 +493,7 @@ class PoseGraph:
             )
         apply_seconds = time.perf_counter() - t1
         self.optimization_seconds.append(bg.build_seconds + solve_cpu_seconds + apply_seconds)
-        self._after_optimization()
-
-    def _honoured_loop_closures(self) -> list[tuple[int, int]]:
-        """(node, submap) loop closures the optimized poses satisfy to well within the smallest
-        search window: only those may shrink later windows (a periodic solve that stopped short
-        of a big correction must not)."""
-        lc = [c for c in self.constraints if c.loop_closure]
-        if not lc:
-            return []
-        sub = np.array([self.submaps[c.submap_id].global_pose for c in lc])
-        node = np.array([self.nodes[c.node_id].global_pose for c in lc])
-        err = se2.between(np.array([c.relative for c in lc]), se2.between(sub, node))
-        w = self.options.search_window
-        ok = (np.hypot(err[:, 0], err[:, 1]) <= 0.5 * w.min_linear) & (
-            np.abs(err[:, 2]) <= 0.5 * w.min_angular
-        )
-        return [(c.node_id, c.submap_id) for c, k in zip(lc, ok, strict=True) if k]
+        self._after_optimization(bg.num_nodes)
 
     @property
     def num_loop_closures(self) -> int:

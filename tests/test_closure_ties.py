@@ -1,0 +1,106 @@
+"""Loop closures the later searches lean on: honoured ties, and closures since the last solve."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from surveyor.core import se2
+from surveyor.mapping.pose_graph.closure_ties import RecentClosures, honoured_ties
+from surveyor.mapping.pose_graph.graph_elements import Constraint, Node, SubmapEntry
+from surveyor.mapping.pose_graph.pose_graph_2d import PoseGraph
+from surveyor.mapping.pose_graph.pose_graph_options import PoseGraphOptions
+
+poses = st.tuples(st.floats(-50, 50), st.floats(-50, 50), st.floats(-math.pi, math.pi)).map(
+    lambda p: np.array(p, dtype=np.float64)
+)
+
+
+def _node(local: np.ndarray, glob: np.ndarray | None = None, trajectory: int = 0) -> Node:
+    g = local if glob is None else glob
+    return Node(0.0, local, g, np.zeros((0, 2)), None, trajectory=trajectory)
+
+
+def _closure(submap: int, node: int, relative: np.ndarray) -> Constraint:
+    return Constraint(submap, node, relative, 1.0, 1.0, True)
+
+
+@settings(max_examples=50, deadline=None)
+@given(closure_pose=poses, local_a=poses, local_b=poses)
+def test_prediction_is_the_closure_composed_with_the_local_motion(
+    closure_pose: np.ndarray, local_a: np.ndarray, local_b: np.ndarray
+) -> None:
+    """Where the closure put node a, moved by local SLAM's a → b: node b in the submap."""
+    nodes = [_node(local_a), _node(local_b)]
+    recent = RecentClosures()
+    recent.add([_closure(3, 0, closure_pose)])
+    got = recent.prediction(3, 1, nodes, travel=lambda n: [0.0, 2.5][n])
+    assert got is not None
+    pose, travelled = got
+    want = se2.compose(closure_pose, se2.between(local_a, local_b))
+    np.testing.assert_allclose(se2.between(want, pose), 0.0, atol=1e-9)
+    assert travelled == 2.5
+
+
+def test_the_newest_closure_of_a_submap_is_kept() -> None:
+    nodes = [_node(np.array([float(k), 0.0, 0.0])) for k in range(3)]
+    recent = RecentClosures()
+    recent.add([_closure(0, 1, np.array([1.0, 0.0, 0.0]))])
+    recent.add([_closure(0, 0, np.array([9.0, 0.0, 0.0]))])  # older node: not taken
+    got = recent.prediction(0, 2, nodes, travel=float)
+    assert got is not None
+    np.testing.assert_allclose(got[0], [2.0, 0.0, 0.0])
+    assert got[1] == 1.0
+
+
+def test_no_prediction_across_trajectories_or_without_a_closure() -> None:
+    nodes = [_node(np.zeros(3)), _node(np.ones(3), trajectory=1)]
+    recent = RecentClosures()
+    recent.add([_closure(0, 0, np.zeros(3))])
+    recent.add([Constraint(1, 0, np.zeros(3), 1.0, 1.0, False)])  # local SLAM's, not a closure
+    assert recent.prediction(0, 1, nodes, travel=float) is None
+    assert recent.prediction(1, 0, nodes, travel=float) is None
+
+
+def test_a_solve_forgets_the_closures_it_covered() -> None:
+    recent = RecentClosures()
+    recent.add([_closure(0, 4, np.zeros(3)), _closure(1, 9, np.zeros(3))])
+    recent.forget_solved(5)  # a background solve of the first 5 nodes
+    assert len(recent) == 1
+    recent.forget_solved(10)
+    assert len(recent) == 0
+
+
+def test_honoured_ties_are_the_closures_the_poses_satisfy() -> None:
+    submaps = [SubmapEntry(None, np.zeros(3))]  # type: ignore[arg-type]  # only its pose is read
+    nodes = [_node(np.array([1.0, 0.0, 0.0])), _node(np.array([2.0, 0.0, 0.0]))]
+    cs = [
+        _closure(0, 0, np.array([1.01, 0.0, 0.0])),  # 1 cm off: honoured
+        _closure(0, 1, np.array([2.5, 0.0, 0.0])),  # 0.5 m off: not
+        Constraint(0, 1, np.array([2.0, 0.0, 0.0]), 1.0, 1.0, False),  # not a closure
+    ]
+    assert honoured_ties(cs, submaps, nodes, 0.05, 0.01) == [(0, 0)]
+
+
+def test_a_node_after_an_unsolved_closure_is_searched_near_it() -> None:
+    """Far along the chain from a submap's nodes, with no solve since a closure of the node
+    before: the next node's guess comes from that closure, in a window for one metre."""
+    g = PoseGraph(PoseGraphOptions())
+    for k in range(100):
+        p = np.array([float(k), 0.0, 0.0])
+        g.nodes.append(_node(p, glob=p + np.array([0.0, 3.0, 0.0])))  # global drift: 3 m
+        g.distances.add_node(1.0 if k else 0.0)
+    entry = SubmapEntry(None, np.zeros(3))  # type: ignore[arg-type]
+    entry.node_ids = list(range(10))
+    g.submaps.append(entry)
+    before, wide = g._guess_and_window(0, 99)
+    assert wide == g._max_window  # 94 m of chain: the largest window
+    closed = np.array([98.0, 0.0, 0.0])  # where the match put node 98 (no drift)
+    g.recent.add([_closure(0, 98, closed)])
+    guess, window = g._guess_and_window(0, 99)
+    np.testing.assert_allclose(guess, [99.0, 0.0, 0.0], atol=1e-12)
+    assert window[0] <= 1.1 * g.options.search_window.min_linear
+    np.testing.assert_allclose(before, [99.0, 3.0, 0.0])  # from the drifted global poses
