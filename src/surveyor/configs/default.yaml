@@ -224,7 +224,7 @@ local_slam:  # matching each scan against the active submap (Cartographer's loca
   gap_travel: 5.0  # m the prediction must have moved meanwhile (without odometry: the robot's mean speed over the silence)
   without_odometry:  # matching of scans that no odometry covers (laser-only logs, odometry gaps)
     enabled: true  # use these settings for such scans (false: they are matched like the others)
-    prediction_damping: 0.5  # fraction (0-1) of the last matched motion repeated as the prediction
+    prediction_damping: 1.0  # fraction (0-1) of the last matched motion repeated as the prediction (1: constant velocity)
     linear_search_window: 0.3  # m, ± correlative search in x and y
     angular_search_window: 0.5235987755982988  # rad (30°), ± correlative search in heading
     translation_delta_cost_weight: 0.1  # 1/m, correlative score penalty on distance from the prediction

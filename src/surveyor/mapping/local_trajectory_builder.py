@@ -70,8 +70,10 @@ class WithoutOdometryOptions(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     enabled: bool = True
-    # Fraction of the last per-scan motion assumed to continue.
-    prediction_damping: float = Field(0.5, ge=0.0, le=1.0)
+    # Fraction of the last per-scan motion assumed to continue: 1 is the constant-velocity
+    # model (a robot speeding up from rest is followed); less pulls the prediction toward
+    # standing still, for stamps whose steps zigzag (the delivery_time_stamps profile).
+    prediction_damping: float = Field(1.0, ge=0.0, le=1.0)
     linear_search_window: float = Field(0.3, ge=0.0)  # m
     angular_search_window: float = Field(math.radians(30.0), ge=0.0, le=math.pi)  # rad
     translation_delta_cost_weight: float = Field(1e-1, ge=0.0)

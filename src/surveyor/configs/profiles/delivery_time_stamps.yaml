@@ -11,4 +11,5 @@ local_slam:
   odometry_doubt_distance: .inf  # no pose-only rival: past motion at delivery times is off in time as much as odometry
   rotation_doubt_angle: .inf  # no heading doubt: the odometry heading at a delivery time can be off by tens of degrees in turns
   without_odometry:
+    prediction_damping: 0.5  # half the last matched motion: consecutive delivery-time steps zigzag, so repeating the last one overshoots
     late_scans: true  # a blind match far behind the last pose is a scan delivered late: keep it out of the prediction chain
