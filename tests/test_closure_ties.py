@@ -36,8 +36,8 @@ def test_prediction_is_the_closure_composed_with_the_local_motion(
     """Where the closure put node a, moved by local SLAM's a → b: node b in the submap."""
     nodes = [_node(local_a), _node(local_b)]
     recent = RecentClosures()
-    recent.add([_closure(3, 0, closure_pose)])
-    got = recent.prediction(3, 1, nodes, travel=lambda n: [0.0, 2.5][n])
+    recent.add([_closure(3, 0, closure_pose)], [])
+    got = recent.prediction(3, 1, nodes, [], travel=lambda n: [0.0, 2.5][n])
     assert got is not None
     pose, travelled = got
     want = se2.compose(closure_pose, se2.between(local_a, local_b))
@@ -48,9 +48,9 @@ def test_prediction_is_the_closure_composed_with_the_local_motion(
 def test_the_newest_closure_of_a_submap_is_kept() -> None:
     nodes = [_node(np.array([float(k), 0.0, 0.0])) for k in range(3)]
     recent = RecentClosures()
-    recent.add([_closure(0, 1, np.array([1.0, 0.0, 0.0]))])
-    recent.add([_closure(0, 0, np.array([9.0, 0.0, 0.0]))])  # older node: not taken
-    got = recent.prediction(0, 2, nodes, travel=float)
+    recent.add([_closure(0, 1, np.array([1.0, 0.0, 0.0]))], [])
+    recent.add([_closure(0, 0, np.array([9.0, 0.0, 0.0]))], [])  # older node: not taken
+    got = recent.prediction(0, 2, nodes, [], travel=float)
     assert got is not None
     np.testing.assert_allclose(got[0], [2.0, 0.0, 0.0])
     assert got[1] == 1.0
@@ -59,19 +59,44 @@ def test_the_newest_closure_of_a_submap_is_kept() -> None:
 def test_no_prediction_across_trajectories_or_without_a_closure() -> None:
     nodes = [_node(np.zeros(3)), _node(np.ones(3), trajectory=1)]
     recent = RecentClosures()
-    recent.add([_closure(0, 0, np.zeros(3))])
-    recent.add([Constraint(1, 0, np.zeros(3), 1.0, 1.0, False)])  # local SLAM's, not a closure
-    assert recent.prediction(0, 1, nodes, travel=float) is None
-    assert recent.prediction(1, 0, nodes, travel=float) is None
+    recent.add([_closure(0, 0, np.zeros(3))], [])
+    recent.add([Constraint(1, 0, np.zeros(3), 1.0, 1.0, False)], [])  # local SLAM's: no closure
+    assert recent.prediction(0, 1, nodes, [], travel=float) is None
+    assert recent.prediction(1, 0, nodes, [], travel=float) is None
 
 
 def test_a_solve_forgets_the_closures_it_covered() -> None:
     recent = RecentClosures()
-    recent.add([_closure(0, 4, np.zeros(3)), _closure(1, 9, np.zeros(3))])
-    recent.forget_solved(5)  # a background solve of the first 5 nodes
+    recent.add([_closure(0, 4, np.zeros(3)), _closure(1, 9, np.zeros(3))], [])
+    recent.forget_solved(5, 2)  # a background solve of the first 5 nodes
     assert len(recent) == 1
-    recent.forget_solved(10)
+    recent.forget_solved(10, 2)
     assert len(recent) == 0
+
+
+def _entry(pose: list[float]) -> SubmapEntry:
+    return SubmapEntry(None, np.array(pose, dtype=np.float64))  # type: ignore[arg-type]
+
+
+def test_a_closure_to_a_solved_submap_predicts_the_node_in_the_others_that_solve_placed() -> None:
+    """The solve placed submaps 0 and 1; node 0 closed against 0 (its global pose 3 m off): node
+    1, a metre on, is predicted in submap 1 by that closure, not by its drifted global pose."""
+    submaps = [_entry([0.0, 0.0, 0.0]), _entry([10.0, 0.0, math.pi / 2]), _entry([0.0, 0.0, 0.0])]
+    nodes = [
+        _node(np.array([5.0, 0.0, 0.0]), glob=np.array([5.0, 3.0, 0.0])),
+        _node(np.array([6.0, 0.0, 0.0]), glob=np.array([6.0, 3.0, 0.0])),
+    ]
+    recent = RecentClosures()
+    recent.forget_solved(0, 2)  # submaps 0 and 1 placed by the last solve; 2 came after it
+    recent.add([_closure(0, 0, np.array([5.0, 0.0, 0.0]))], submaps)
+    got = recent.prediction(1, 1, nodes, submaps, travel=float)
+    assert got is not None
+    want = se2.between(submaps[1].global_pose, np.array([6.0, 0.0, 0.0]))
+    np.testing.assert_allclose(got[0], want, atol=1e-12)
+    assert got[1] == 1.0
+    assert recent.prediction(2, 1, nodes, submaps, travel=float) is None  # not placed together
+    recent.forget_solved(2, 3)  # the next solve: global poses changed, nothing to predict from
+    assert recent.prediction(1, 1, nodes, submaps, travel=float) is None
 
 
 def test_honoured_ties_are_the_closures_the_poses_satisfy() -> None:
@@ -99,7 +124,7 @@ def test_a_node_after_an_unsolved_closure_is_searched_near_it() -> None:
     before, wide = g._guess_and_window(0, 99)
     assert wide == g._max_window  # 94 m of chain: the largest window
     closed = np.array([98.0, 0.0, 0.0])  # where the match put node 98 (no drift)
-    g.recent.add([_closure(0, 98, closed)])
+    g.recent.add([_closure(0, 98, closed)], g.submaps)
     guess, window = g._guess_and_window(0, 99)
     np.testing.assert_allclose(guess, [99.0, 0.0, 0.0], atol=1e-12)
     assert window[0] <= 1.1 * g.options.search_window.min_linear

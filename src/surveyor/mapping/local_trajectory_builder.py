@@ -70,9 +70,8 @@ class WithoutOdometryOptions(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     enabled: bool = True
-    # Fraction of the last per-scan motion assumed to continue: 1 is the constant-velocity
-    # model (a robot speeding up from rest is followed); less pulls the prediction toward
-    # standing still, for stamps whose steps zigzag (the delivery_time_stamps profile).
+    # Fraction of the last per-scan motion assumed to continue: 1, constant velocity; less
+    # pulls toward standing still, for zigzagging stamps (the delivery_time_stamps profile).
     prediction_damping: float = Field(1.0, ge=0.0, le=1.0)
     linear_search_window: float = Field(0.3, ge=0.0)  # m
     angular_search_window: float = Field(math.radians(30.0), ge=0.0, le=math.pi)  # rad

@@ -4,14 +4,15 @@ A solved closure that the optimized poses honour is a *tie* of the search-distan
 (search_distance): the node and the submap's middle node are then zero travel apart.
 
 A closure found since the last solve is not honoured yet: the global poses of the nodes after
-it still carry the drift it measured, so a later node's search of the same submap, guessed from
-those poses, would need a window sized for all the travel since the last solve (the periodic
-solves grow further apart as the graph grows, and so would the windows). The closure itself says
-where its node sits in the submap, and local SLAM says how the later node moved since, which it
-knows to centimetres over a few metres: together they predict the later node in the submap, off
-only by the drift over the travel between the two nodes. :class:`RecentClosures` keeps, per
-submap, the newest closure accepted since the last solve to make that prediction; a solve
-forgets the closures it covered (honoured, they are ties; not honoured, they are suspect).
+it still carry the drift it measured, so a later node's search, guessed from those poses, would
+need a window sized for all the travel since the last solve (the periodic solves grow further
+apart as the graph grows, and so would the windows). The closure itself says where its node sits
+in the submap, and local SLAM says how the later node moved since, which it knows to centimetres
+over a few metres: together they predict the later node, off only by the drift over the travel
+between the two nodes. :class:`RecentClosures` keeps what that prediction needs: per submap, the
+newest closure accepted since the last solve; and the newest closure to any submap the last solve
+placed, which predicts the node in every other submap that solve placed (their relative poses
+are the solve's). A solve forgets them (honoured, they are ties; not honoured, they are suspect).
 """
 
 from __future__ import annotations
@@ -46,15 +47,17 @@ def honoured_ties(
 
 
 class RecentClosures:
-    """Per submap, the newest loop closure accepted since the last solve (see the module)."""
+    """What the predictions after unsolved closures need (see the module)."""
 
     def __init__(self) -> None:
         self._newest: dict[int, tuple[int, F64]] = {}  # submap → (node, node in submap frame)
+        self._solved_submaps = 0  # submaps the last solve placed
+        self._placed: tuple[int, F64] | None = None  # (node, its global pose per its closure)
 
     def __len__(self) -> int:
         return len(self._newest)
 
-    def add(self, constraints: Sequence[Constraint]) -> None:
+    def add(self, constraints: Sequence[Constraint], submaps: Sequence[SubmapEntry]) -> None:
         """Record the loop closures among ``constraints`` (just accepted)."""
         for c in constraints:
             if not c.loop_closure:
@@ -62,27 +65,43 @@ class RecentClosures:
             held = self._newest.get(c.submap_id)
             if held is None or c.node_id >= held[0]:
                 self._newest[c.submap_id] = (c.node_id, np.array(c.relative, dtype=np.float64))
+            if c.submap_id < self._solved_submaps and (
+                self._placed is None or c.node_id >= self._placed[0]
+            ):
+                where = se2.compose(submaps[c.submap_id].global_pose, c.relative)
+                self._placed = (c.node_id, where)
 
-    def forget_solved(self, num_nodes: int) -> None:
-        """A solve covered the first ``num_nodes`` nodes: their closures are now its to keep."""
+    def forget_solved(self, num_nodes: int, num_submaps: int) -> None:
+        """A solve covered the first ``num_nodes`` nodes and placed ``num_submaps`` submaps:
+        their closures are now its to keep; the global poses changed."""
         self._newest = {s: e for s, e in self._newest.items() if e[0] >= num_nodes}
+        self._solved_submaps, self._placed = num_submaps, None
 
     def prediction(
         self,
         submap_id: int,
         node_id: int,
         nodes: Sequence[Node],
+        submaps: Sequence[SubmapEntry],
         travel: Callable[[int], float],
     ) -> tuple[F64, float] | None:
         """(node ``node_id`` in the submap's frame, metres travelled between it and the
-        closure's node) from the submap's newest recent closure; None without one in the same
-        trajectory (local SLAM relates only the nodes of one trajectory)."""
+        closure's node) from the nearest recent closure that predicts it; None without one in
+        the same trajectory (local SLAM relates only the nodes of one trajectory)."""
+        best: tuple[F64, float] | None = None
         held = self._newest.get(submap_id)
-        if held is None:
-            return None
-        closed, relative = held
-        a, b = nodes[closed], nodes[node_id]
-        if a.trajectory != b.trajectory:
-            return None
-        moved = se2.between(a.local_pose, b.local_pose)
-        return se2.compose(relative, moved), abs(travel(node_id) - travel(closed))
+        if held is not None and nodes[held[0]].trajectory == nodes[node_id].trajectory:
+            moved = se2.between(nodes[held[0]].local_pose, nodes[node_id].local_pose)
+            best = se2.compose(held[1], moved), abs(travel(node_id) - travel(held[0]))
+        placed = self._placed
+        if (
+            placed is not None
+            and submap_id < self._solved_submaps
+            and nodes[placed[0]].trajectory == nodes[node_id].trajectory
+        ):
+            d = abs(travel(node_id) - travel(placed[0]))
+            if best is None or d < best[1]:
+                moved = se2.between(nodes[placed[0]].local_pose, nodes[node_id].local_pose)
+                where = se2.compose(placed[1], moved)
+                best = se2.between(submaps[submap_id].global_pose, where), d
+        return best

@@ -306,7 +306,7 @@ class PoseGraph:
     def _guess_and_window(self, sid: int, nid: int) -> tuple[F64, tuple[float, float]]:
         """Node ``nid`` in submap ``sid``'s frame and the search window around it: from a
         closure of the submap since the last solve when nearer (pose_graph.closure_ties)."""
-        recent = self.recent.prediction(sid, nid, self.nodes, self.distances.travel)
+        recent = self.recent.prediction(sid, nid, self.nodes, self.submaps, self.distances.travel)
         if recent is not None:
             near = window_for(recent[1], self.options.search_window, *self._max_window)
             # No window is below the minimum: within 10 % of it, the graph distance is moot.
@@ -372,7 +372,7 @@ class PoseGraph:
             or m.score >= self.options.loop_closure_sure_score
         ):
             self.constraints.append(c)
-            self.recent.add([c])
+            self.recent.add([c], self.submaps)
             return
         self.verify_closure(c, se2.between(node.global_pose, matched))
 
@@ -400,7 +400,7 @@ class PoseGraph:
         mapping.pose_graph.closure_agreement); True when the group was accepted with it."""
         accepted = self.agreement.offer(c.submap_id if key is None else key, c, correction)
         self.constraints.extend(accepted)
-        self.recent.add(accepted)
+        self.recent.add(accepted, self.submaps)
         return bool(accepted)
 
     # --- optimization -----------------------------------------------------------------------
@@ -429,15 +429,15 @@ class PoseGraph:
         for k, n in enumerate(self.nodes):
             n.global_pose = g.poses[n_sub + k].copy()
         self.optimization_seconds.append(time.perf_counter() - t0)
-        self._after_optimization(len(self.nodes))
+        self._after_optimization(len(self.nodes), len(self.submaps))
 
-    def _after_optimization(self, solved_nodes: int) -> None:
+    def _after_optimization(self, solved_nodes: int, solved_submaps: int) -> None:
         # Ties: the closures the optimized poses satisfy to well within the smallest window.
         w = self.options.search_window
         self._ties = honoured_ties(
             self.constraints, self.submaps, self.nodes, 0.5 * w.min_linear, 0.5 * w.min_angular
         )
-        self.recent.forget_solved(solved_nodes)
+        self.recent.forget_solved(solved_nodes, solved_submaps)
         self._refresh_distances()
 
     def _start_background_solve(self) -> None:
@@ -493,7 +493,7 @@ class PoseGraph:
             )
         apply_seconds = time.perf_counter() - t1
         self.optimization_seconds.append(bg.build_seconds + solve_cpu_seconds + apply_seconds)
-        self._after_optimization(bg.num_nodes)
+        self._after_optimization(bg.num_nodes, bg.num_submaps)
 
     @property
     def num_loop_closures(self) -> int:
