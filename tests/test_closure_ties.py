@@ -129,3 +129,22 @@ def test_a_node_after_an_unsolved_closure_is_searched_near_it() -> None:
     np.testing.assert_allclose(guess, [99.0, 0.0, 0.0], atol=1e-12)
     assert window[0] <= 1.1 * g.options.search_window.min_linear
     np.testing.assert_allclose(before, [99.0, 3.0, 0.0])  # from the drifted global poses
+
+
+def test_a_submap_added_since_the_solve_is_placed_by_the_closure_for_old_nodes() -> None:
+    """Submap 1 was built after the solve (its frame 2 m off, like its nodes'); node 2 of it
+    closed against the solved submap 0: old node 0 is predicted in submap 1 by that closure."""
+    old = _node(np.array([0.0, 0.0, 0.0]), glob=np.array([0.0, 0.0, 0.0]))
+    n1 = _node(np.array([4.0, 0.0, 0.0]), glob=np.array([4.0, 2.0, 0.0]))
+    n2 = _node(np.array([5.0, 0.0, 0.0]), glob=np.array([5.0, 2.0, 0.0]))
+    nodes = [old, n1, n2]
+    submaps = [_entry([0.0, 0.0, 0.0]), _entry([4.0, 2.0, 0.0])]
+    submaps[1].submap = type("S", (), {"local_pose": np.array([4.0, 0.0, 0.0])})()  # type: ignore[assignment]
+    submaps[1].node_ids = [1, 2]
+    recent = RecentClosures()
+    recent.forget_solved(1, 1)  # node 0 and submap 0 placed
+    recent.add([_closure(0, 2, np.array([5.0, 0.0, 0.0]))], submaps)  # node 2 is at (5, 0)
+    got = recent.prediction(1, 0, nodes, submaps, travel=lambda n: [0.0, 4.0, 5.0][n])
+    assert got is not None
+    np.testing.assert_allclose(got[0], [-4.0, 0.0, 0.0], atol=1e-12)  # node 0 in submap 1
+    assert got[1] == 0.0  # the submap's middle node is the closure's

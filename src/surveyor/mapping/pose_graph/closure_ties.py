@@ -11,8 +11,8 @@ in the submap, and local SLAM says how the later node moved since, which it know
 over a few metres: together they predict the later node, off only by the drift over the travel
 between the two nodes. :class:`RecentClosures` keeps what that prediction needs: per submap, the
 newest closure accepted since the last solve; and the newest closure to any submap the last solve
-placed, which predicts the node in every other submap that solve placed (their relative poses
-are the solve's). A solve forgets them (honoured, they are ties; not honoured, they are suspect).
+placed, which predicts every node or submap added since in the frame of everything that solve
+placed. A solve forgets them (honoured, they are ties; not honoured, they are suspect).
 """
 
 from __future__ import annotations
@@ -51,7 +51,8 @@ class RecentClosures:
 
     def __init__(self) -> None:
         self._newest: dict[int, tuple[int, F64]] = {}  # submap → (node, node in submap frame)
-        self._solved_submaps = 0  # submaps the last solve placed
+        self._solved_nodes = 0  # nodes and submaps the last solve placed
+        self._solved_submaps = 0
         self._placed: tuple[int, F64] | None = None  # (node, its global pose per its closure)
 
     def __len__(self) -> int:
@@ -65,8 +66,10 @@ class RecentClosures:
             held = self._newest.get(c.submap_id)
             if held is None or c.node_id >= held[0]:
                 self._newest[c.submap_id] = (c.node_id, np.array(c.relative, dtype=np.float64))
-            if c.submap_id < self._solved_submaps and (
-                self._placed is None or c.node_id >= self._placed[0]
+            if (
+                c.submap_id < self._solved_submaps
+                and c.node_id >= self._solved_nodes
+                and (self._placed is None or c.node_id >= self._placed[0])
             ):
                 where = se2.compose(submaps[c.submap_id].global_pose, c.relative)
                 self._placed = (c.node_id, where)
@@ -75,7 +78,7 @@ class RecentClosures:
         """A solve covered the first ``num_nodes`` nodes and placed ``num_submaps`` submaps:
         their closures are now its to keep; the global poses changed."""
         self._newest = {s: e for s, e in self._newest.items() if e[0] >= num_nodes}
-        self._solved_submaps, self._placed = num_submaps, None
+        self._solved_nodes, self._solved_submaps, self._placed = num_nodes, num_submaps, None
 
     def prediction(
         self,
@@ -94,14 +97,24 @@ class RecentClosures:
             moved = se2.between(nodes[held[0]].local_pose, nodes[node_id].local_pose)
             best = se2.compose(held[1], moved), abs(travel(node_id) - travel(held[0]))
         placed = self._placed
-        if (
-            placed is not None
-            and submap_id < self._solved_submaps
-            and nodes[placed[0]].trajectory == nodes[node_id].trajectory
-        ):
-            d = abs(travel(node_id) - travel(placed[0]))
-            if best is None or d < best[1]:
-                moved = se2.between(nodes[placed[0]].local_pose, nodes[node_id].local_pose)
-                where = se2.compose(placed[1], moved)
-                best = se2.between(submaps[submap_id].global_pose, where), d
-        return best
+        if placed is None:
+            return best
+        # One of the two was added since the solve: put it where the closure says, in the frame
+        # of the other (which the solve placed); both added since share a frame already.
+        closed, where = placed
+        new_node, new_submap = node_id >= self._solved_nodes, submap_id >= self._solved_submaps
+        entry = submaps[submap_id]
+        if new_node == new_submap or not (new_node or entry.node_ids):
+            return best
+        added = node_id if new_node else entry.node_ids[len(entry.node_ids) // 2]
+        if nodes[closed].trajectory != nodes[added].trajectory:
+            return best
+        d = abs(travel(added) - travel(closed))
+        if best is not None and d >= best[1]:
+            return best
+        ref = nodes[closed].local_pose
+        if new_node:
+            pose = se2.compose(where, se2.between(ref, nodes[node_id].local_pose))
+            return se2.between(entry.global_pose, pose), d
+        frame = se2.compose(where, se2.between(ref, entry.submap.local_pose))
+        return se2.between(frame, nodes[node_id].global_pose), d
