@@ -59,7 +59,7 @@ def test_a_270_degree_scanner_maps_within_millimetres(
 def test_laser_only_mapping_stays_on_the_route(simulated: Simulate, mapped_log: LogMapper) -> None:
     """No odometry: every motion guess comes from scan matching, predicted by the constant-
     velocity model. Measured 0.046 m mean: the first 1.5 s (the robot speeding up from rest)
-    lag by up to 0.74 m, the rest is 0.027 m mean (0.11 m max from 2.5 s on). Half the last
+    lag by up to 0.74 m; from 2.5 s on 0.027 m mean (0.11 m max). Half the last
     motion as the prediction (the delivery_time_stamps profile's) lags the start by 1.7 m and
     scores 0.165 m."""
     sim = simulated()

@@ -304,17 +304,17 @@ class PoseGraph:
             self.distances.refresh(self._anchors(), self._ties, only)
 
     def _guess_and_window(self, sid: int, nid: int) -> tuple[F64, tuple[float, float]]:
-        """Node ``nid`` in submap ``sid``'s frame and the search window around it: from a
-        closure of the submap since the last solve when nearer (pose_graph.closure_ties)."""
-        recent = self.recent.prediction(sid, nid, self.nodes, self.submaps, self.distances.travel)
-        if recent is not None:
-            near = window_for(recent[1], self.options.search_window, *self._max_window)
-            # No window is below the minimum: within 10 % of it, the graph distance is moot.
-            lowest = 1.1 * self.options.search_window.min_linear
-            if near[0] <= lowest or near[0] < self.search_window(sid, nid)[0]:
-                return recent[0], near
+        """Node ``nid`` in submap ``sid``'s frame, and the search window (see closure_ties)."""
         guess = se2.between(self.submaps[sid].global_pose, self.nodes[nid].global_pose)
-        return guess, self.search_window(sid, nid)
+        recent = self.recent.prediction(sid, nid, self.nodes, self.submaps, self.distances.travel)
+        if recent is None:
+            return guess, self.search_window(sid, nid)
+        near = window_for(recent[1], self.options.search_window, *self._max_window)
+        # No window is below the minimum: within 10 % of it, the graph distance is moot.
+        if near[0] <= 1.1 * self.options.search_window.min_linear:
+            return recent[0], near
+        graph = self.search_window(sid, nid)
+        return (recent[0], near) if near[0] < graph[0] else (guess, graph)
 
     def search_window(self, sid: int, nid: int) -> tuple[float, float]:
         """(linear, angular) half-widths of the loop-closure search of node ``nid`` in ``sid``."""
