@@ -1,4 +1,5 @@
-"""Local SLAM lets the scan win over a prediction that is plainly wrong (fr079's reversing)."""
+"""Local SLAM lets the scan win over a prediction that is plainly wrong (fr079's reversing), and
+keeps the predicted heading against a turn the correlative search barely prefers."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from surveyor.mapping.local_trajectory_builder import LocalSlamOptions, LocalTra
 from surveyor.mapping.probability_grid import ProbabilityGrid
 from surveyor.mapping.range_insertion import RangeDataInserter
 from surveyor.mapping.scan_matching.least_squares import LeastSquaresMatcher
+from surveyor.mapping.scan_matching.real_time_correlative import CorrelativeResult
 from surveyor.odometry.pose_extrapolator import PoseExtrapolator
 from tests.room_scans import build_grid, room_segments, scan_points, survey_poses
 
@@ -43,3 +45,16 @@ def test_right_prediction_is_kept() -> None:
     pose = b.check_prior(g, pts, strong, prior)
     assert b.prior_overruled == 0
     np.testing.assert_array_equal(pose, strong)
+
+
+def _correlative(gain: float) -> CorrelativeResult:
+    best, unturned = np.array([1.0, 2.0, 0.31]), np.array([1.05, 2.0, 0.30])
+    return CorrelativeResult(best, 0.6 + gain, 100, unturned, 0.6)
+
+
+def test_a_turn_that_gains_less_than_the_margin_is_declined() -> None:
+    b = LocalTrajectoryBuilder(LocalSlamOptions(turn_score_margin=0.03), PoseExtrapolator())
+    np.testing.assert_array_equal(b._turn_if_supported(_correlative(0.01), 0.03)[2], 0.30)
+    assert b.turns_declined == 1
+    np.testing.assert_array_equal(b._turn_if_supported(_correlative(0.05), 0.03)[2], 0.31)
+    assert b.turns_declined == 1

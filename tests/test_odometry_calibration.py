@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -73,3 +74,56 @@ def test_the_extrapolator_predicts_with_the_corrected_odometry() -> None:
     drift = e.measured_heading_drift()
     assert drift is not None and abs(drift) < 1e-3  # straight driving: no drift
     assert np.allclose(se2.between(e.graph_odometry(39.0), e.graph_odometry(39.0)), 0.0)
+
+
+def test_heading_noise_is_measured_from_prior_free_deviations() -> None:
+    """Prior-free matches off the odometry's heading by 1° of noise plus 5 % of the turn: the
+    fitted model gives back about that, larger for sharper turns; nothing before the
+    calibration applies."""
+    cal = OdometryCalibration(ON)
+    assert cal.heading_noise(1.0, 0.0) is None
+    rng = np.random.default_rng(3)
+    for _ in range(400):
+        d, turn = rng.uniform(0.5, 1.5), rng.uniform(-0.8, 0.8)
+        step = np.array([d, 0.0, turn])
+        cal.add(step, step)
+        cal.add_heading_deviation(step, rng.normal(0.0, math.hypot(math.radians(1.0), 0.05 * turn)))
+    straight, sharp = cal.heading_noise(1.0, 0.0), cal.heading_noise(1.0, 0.8)
+    assert straight is not None and sharp is not None
+    assert 0.7 < math.degrees(straight) < 1.4
+    assert abs(sharp - math.hypot(math.radians(1.0), 0.04)) < math.radians(0.5)
+    assert len(cal.summary()["heading_noise_deg"]) == 3  # type: ignore[arg-type]
+
+
+def test_the_heading_prior_follows_the_measured_noise_below_its_limit() -> None:
+    from surveyor.mapping.local_trajectory_builder import LocalSlamOptions, LocalTrajectoryBuilder
+
+    odometry = [np.zeros(3)]  # drives 1 m and turns 0.1 rad per second
+    for _ in range(80):
+        odometry.append(se2.compose(odometry[-1], [1.0, 0.0, 0.1]))
+
+    class Buffer:
+        def covers(self, t: float, tolerance: float) -> bool:
+            return True
+
+        def at(self, t: float) -> np.ndarray:
+            return odometry[round(t)]
+
+    def builder(limit_deg: float) -> LocalTrajectoryBuilder:
+        e = PoseExtrapolator(Buffer(), calibration=OdometryCalibration(ON))  # type: ignore[arg-type]
+        b = LocalTrajectoryBuilder(LocalSlamOptions(heading_prior_below=math.radians(limit_deg)), e)
+        rng = np.random.default_rng(0)
+        for t in range(60):  # matched as odometry says; prior-free searches 1° off at random
+            e.note_heading_deviation(float(t), rng.normal(0.0, math.radians(1.0)))
+            e.add_pose(float(t), odometry[t])
+        return b
+
+    default = LocalSlamOptions().real_time_correlative.rotation_delta_cost_weight
+    b = builder(3.0)
+    sigma = b.extrapolator.heading_noise(60.0)
+    assert sigma is not None and 0.6 < math.degrees(sigma) < 1.5
+    weight = b._prior_search(60.0).options.rotation_delta_cost_weight
+    assert weight == pytest.approx(1.0 / (math.sqrt(2.0) * sigma)) and b.heading_priors == 1
+    b = builder(0.3)  # odometry noisier than the limit: the fixed weight
+    assert b._prior_search(60.0).options.rotation_delta_cost_weight == default
+    assert b.heading_priors == 0

@@ -147,6 +147,22 @@ def test_real_time_correlative_finds_offset(room, truth):
     assert dt < 0.01 and dth < 0.2
 
 
+@pytest.mark.parametrize("truth", TRUTHS)
+def test_real_time_correlative_reports_the_best_match_at_the_start_heading(room, truth):
+    g, segs = room
+    pts = scan_points(truth, segs)
+    # Started 6° off: the best heading is near the truth, the unturned one keeps the 6°.
+    start = se2.compose(truth, [0.04, 0.0, math.radians(6.0)])
+    res = RealTimeCorrelativeMatcher().match(g, pts, start)
+    assert res.unturned_pose is not None
+    assert abs(se2.wrap_angle(res.unturned_pose[2] - start[2])) < 1e-3
+    assert res.score > res.unturned_score + 0.05  # the scan asks for the turn, clearly
+    assert abs(res.raw_turn + math.radians(6.0)) < math.radians(1.0)  # back to the truth
+    # Started at the true heading: the unturned candidate is the best one, or nearly.
+    res = RealTimeCorrelativeMatcher().match(g, pts, se2.compose(truth, [0.04, 0.0, 0.0]))
+    assert res.unturned_pose is not None and res.score - res.unturned_score < 0.02
+
+
 # --- branch and bound -----------------------------------------------------------------------
 
 

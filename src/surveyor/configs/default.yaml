@@ -214,6 +214,8 @@ local_slam:  # matching each scan against the active submap (Cartographer's loca
   odometry_doubt_score_margin: 0.05  # score (probability) by which the pose-only match must beat the odometry one
   rotation_doubt_angle: 0.08726646259971647  # rad (5°) off the odometry heading beyond which a match is checked by a narrow search
   rotation_doubt_score_margin: 0.05  # score (probability) by which the wide match must beat the narrow one
+  turn_score_margin: null  # score (probability) by which the correlative's best heading must beat the best match at the predicted heading to be taken; null: always taken (Cartographer)
+  heading_prior_below: null  # rad: while odometry's heading noise σ for the step (measured by odometry_calibration) is at most this, weigh the correlative score by exp(-Δθ²/2σ²) instead of rotation_delta_cost_weight; null: never
   wide_search_below_score: null  # correlative score below which the scan is searched again in a window grown by the predicted step; null: never
   wide_search_per_meter: 2.0  # m of extra ± window per m of predicted step (odometry reporting a reversal as forward is off by twice the step)
   wide_search_max_window: 1.0  # m, largest ± window of that search (its headings stay within rotation_doubt_angle)

@@ -23,11 +23,8 @@ from surveyor.core.arrays import F64
 from surveyor.core.messages import Imu, LaserScan, Odometry, TransformStamped, WheelState
 from surveyor.mapping.gravity_alignment import GravityEstimator
 from surveyor.mapping.imu_rotation import GyroYaw
-from surveyor.mapping.local_trajectory_builder import (
-    LocalMatchers,
-    LocalResult,
-    LocalTrajectoryBuilder,
-)
+from surveyor.mapping.local_matchers import LocalMatchers
+from surveyor.mapping.local_trajectory_builder import LocalResult, LocalTrajectoryBuilder
 from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.odometry_input import OdometryInput
 from surveyor.mapping.odometry_lag import OdometryLagTracker
@@ -285,6 +282,8 @@ class LocalSlamStream:
             "odometry_lag_confidence": adopted.confidence if adopted is not None else None,
             "hypotheses_chosen": dict(sum((b.hypotheses_chosen for b in every), Counter())),
             "prior_overruled": sum(b.prior_overruled for b in every),
+            "turns_declined": sum(b.turns_declined for b in every),
+            "heading_priors": sum(b.heading_priors for b in every),
             "scans_without_odometry": sum(b.scans_without_odometry for b in every),
             "prediction": self.prediction_source(),
             "late_scans": sum(b.late_scans for b in every),

@@ -29,6 +29,7 @@ from surveyor.core import se2
 from surveyor.core.arrays import F64
 from surveyor.mapping.gravity_alignment import GravityEstimator
 from surveyor.mapping.imu_rotation import GyroYaw
+from surveyor.mapping.local_matchers import LocalMatchers
 from surveyor.mapping.log_gaps import GapDetector
 from surveyor.mapping.motion_filter import MotionFilter, MotionFilterOptions
 from surveyor.mapping.pose_hypotheses import (
@@ -44,11 +45,11 @@ from surveyor.mapping.pose_hypotheses import (
 from surveyor.mapping.probability_grid import ProbabilityGrid
 from surveyor.mapping.range_data_accumulator import AccumulatedRangeData, RangeDataAccumulator
 from surveyor.mapping.scan_matching.least_squares import (
-    LeastSquaresMatcher,
     LeastSquaresOptions,
     interpolate,
 )
 from surveyor.mapping.scan_matching.real_time_correlative import (
+    CorrelativeResult,
     RealTimeCorrelativeMatcher,
     RealTimeCorrelativeOptions,
 )
@@ -120,6 +121,16 @@ class LocalSlamOptions(BaseModel):
     # headings over one scan are rarely off by degrees; a weak match can be.
     rotation_doubt_angle: float = Field(math.radians(5.0), gt=0.0)
     rotation_doubt_score_margin: float = Field(0.05, ge=0.0)
+    # The correlative's best heading is taken only when it beats the best match at the predicted
+    # heading by this score, else least squares starts from and pulls toward the predicted one
+    # (None: always, as Cartographer): candidates a cell apart let a fraction of a degree of turn
+    # win by making up for a translation a fraction of a cell off.
+    turn_score_margin: float | None = Field(None, ge=0.0)
+    # While odometry's measured heading noise σ for the step (odometry_calibration, from
+    # prior-free searches) is at most this (rad), the correlative score is weighed by
+    # exp(-Δθ²/2σ²) instead of rotation_delta_cost_weight (None: never). The score is no
+    # likelihood: against worse odometry the prior holds headings the scans should correct.
+    heading_prior_below: float | None = Field(None, gt=0.0)
     # After the least-squares match, match again with these weak (translation, rotation) prior
     # weights and keep that pose when its misfit is lower by this fraction: the prediction,
     # not the scan, was holding the pose (None: no second match).
@@ -165,46 +176,6 @@ class LocalSlamOptions(BaseModel):
     imu_gravity_motion_window: float = Field(0.25, gt=0.0)
 
 
-@dataclass
-class LocalMatchers:
-    """The scan matchers local SLAM uses, built from its options."""
-
-    correlative: RealTimeCorrelativeMatcher  # around the prediction
-    narrow_correlative: RealTimeCorrelativeMatcher  # within rotation_doubt_angle of it
-    blind_correlative: RealTimeCorrelativeMatcher  # scans without odometry: a wider window
-    least_squares: LeastSquaresMatcher
-    blind_least_squares: LeastSquaresMatcher  # weaker pull toward the prediction
-    weak_least_squares: LeastSquaresMatcher  # the prior check's second match
-
-    @classmethod
-    def from_options(cls, o: LocalSlamOptions) -> LocalMatchers:
-        rtc, ls, wo = o.real_time_correlative, o.least_squares, o.without_odometry
-        narrow = min(o.rotation_doubt_angle, rtc.angular_search_window)
-        blind = {
-            "linear_search_window": wo.linear_search_window,
-            "angular_search_window": wo.angular_search_window,
-            "translation_delta_cost_weight": wo.translation_delta_cost_weight,
-        }
-        w = o.prior_check_weights or (1.0, 1.0)
-        return cls(
-            RealTimeCorrelativeMatcher(rtc),
-            RealTimeCorrelativeMatcher(rtc.model_copy(update={"angular_search_window": narrow})),
-            RealTimeCorrelativeMatcher(rtc.model_copy(update=blind)),
-            LeastSquaresMatcher(ls),
-            LeastSquaresMatcher(
-                ls.model_copy(
-                    update={
-                        "translation_weight": wo.translation_weight,
-                        "rotation_weight": wo.rotation_weight,
-                    }
-                )
-            ),
-            LeastSquaresMatcher(
-                ls.model_copy(update={"translation_weight": w[0], "rotation_weight": w[1]})
-            ),
-        )
-
-
 @dataclass(slots=True)
 class LocalResult:
     stamp: float
@@ -238,6 +209,8 @@ class LocalTrajectoryBuilder:
         self.accumulator = RangeDataAccumulator(options.num_accumulated_range_data)
         self.submaps = ActiveSubmaps(options.submaps)
         self.motion_filter = MotionFilter(options.motion_filter)
+        self.turns_declined = 0  # correlative turns not taken (turn_score_margin)
+        self.heading_priors = 0  # scans searched with the measured heading prior
         self._last_match: tuple[float, F64] | None = None
         self._match_motion: tuple[float, F64] | None = None  # (Δt, motion) of the last two
         self.num_scans = 0
@@ -340,6 +313,8 @@ class LocalTrajectoryBuilder:
         if o.use_online_correlative_scan_matching:
             best = self._choose_hypothesis(stamp, grid, points, predicted, blind)
             predicted, initial, score = best.prediction, best.match.pose, best.score
+            if o.turn_score_margin is not None and not blind:
+                initial = self._turn_if_supported(best.match, o.turn_score_margin)
         # As Cartographer: translation pulled toward the prediction, rotation toward the
         # correlative result (the correlative search is only good to about one cell).
         prior = np.array([predicted[0], predicted[1], initial[2]])
@@ -356,8 +331,10 @@ class LocalTrajectoryBuilder:
         """The search around the prediction, challenged by each doubt's rival in turn; a rival
         wins only by a margin (mapping.pose_hypotheses)."""
         o, m, wo = self.options, self.matchers, self.options.without_odometry
-        search = m.blind_correlative if blind else m.correlative
+        search = m.blind_correlative if blind else self._prior_search(stamp)
         best = Hypothesis(PREDICTION, predicted, search.match(grid, points, predicted))
+        if not blind:
+            self.extrapolator.note_heading_deviation(stamp, best.match.raw_turn)
         alt = self._pose_only_prediction(stamp, predicted)
         if alt is not None:
             rival = Hypothesis(POSE_ONLY, alt, m.correlative.match(grid, points, alt))
@@ -380,6 +357,29 @@ class LocalTrajectoryBuilder:
         if o.wide_search_below_score is not None and best.score < o.wide_search_below_score:
             best = self._wide_search(grid, points, best)
         return best
+
+    def _prior_search(self, stamp: float) -> RealTimeCorrelativeMatcher:
+        """The correlative matcher around the prediction: with the measured heading prior
+        while odometry's measured heading noise allows it (heading_prior_below)."""
+        o, rtc = self.options, self.options.real_time_correlative
+        sigma = self.extrapolator.heading_noise(stamp)
+        if o.heading_prior_below is None or sigma is None or sigma > o.heading_prior_below:
+            return self.matchers.correlative
+        self.heading_priors += 1
+        # The score's exp(-(w_r·Δθ)²) is then the Gaussian exp(-Δθ²/2σ²).
+        weight = 1.0 / (math.sqrt(2.0) * max(sigma, 1e-6))
+        return RealTimeCorrelativeMatcher(
+            rtc.model_copy(update={"rotation_delta_cost_weight": weight})
+        )
+
+    def _turn_if_supported(self, match: CorrelativeResult, margin: float) -> F64:
+        """The match's pose when its turn away from the searched heading gains ``margin`` of
+        score, else the best pose at the searched heading (counted in turns_declined)."""
+        if match.unturned_pose is None or match.score - match.unturned_score >= margin:
+            return match.pose
+        if match.unturned_pose[2] != match.pose[2]:
+            self.turns_declined += 1
+        return match.unturned_pose
 
     def _wide_search(self, grid: ProbabilityGrid, points: F64, best: Hypothesis) -> Hypothesis:
         """The ``wide`` rival: a window grown by the step predicted since the last pose."""

@@ -11,6 +11,12 @@ The estimate is a least-squares fit over the recent motion (older pairs fade out
 ``memory_m`` metres of travel), pulled toward "no error" by a prior worth ``prior_m`` metres
 of travel; increments on which odometry and matching disagree grossly (a slip, a failed match)
 are left out. It applies once ``min_distance_m`` metres have been compared.
+
+What is left after the correction is noise, and its size is measured too (``heading_noise``):
+how far a prior-free search turns each scan away from the corrected odometry's heading, modelled
+as a variance growing with the step's turn and distance (a constant for the matching's own
+noise). Not from the matched poses: a heading prior built on the noise pulls them toward the
+prediction, and the noise would then seem to shrink with every scan.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.optimize
 from pydantic import BaseModel, ConfigDict, Field
 
 from surveyor.core.arrays import F64
@@ -25,6 +32,10 @@ from surveyor.core.arrays import F64
 # rad²/m: the turn-scale prior per metre of prior_m (a robot turns about 0.2 rad per metre).
 TURN_PRIOR = 0.05
 MIN_LENGTH = 0.05  # m: shorter increments (turns on the spot) weigh as much as this one
+MIN_TURN_VARIANCE = 1e-10  # rad², numerical floor of the fitted heading noise
+# Prior-free deviations the heading-noise model needs: three variances are fitted, and a
+# handful of quiet steps would make noisy odometry look good.
+MIN_NOISE_SAMPLES = 50
 
 
 class OdometryCalibrationOptions(BaseModel):
@@ -61,6 +72,10 @@ class OdometryCalibration:
         self._dm = o.prior_m
         self._tt = self._prior_tt.copy()
         self._tm = self._prior_tm.copy()
+        # Recent steps (odometry distance, odometry turn, heading deviation of a prior-free
+        # match, odometry travelled when added) for the heading-noise model.
+        self._rows: list[tuple[float, float, float, float]] = []
+        self._turn_noise: F64 | None = None
         self.distance = 0.0  # m of odometry compared so far
         self.used = 0
         self.rejected = 0
@@ -93,6 +108,7 @@ class OdometryCalibration:
         self._tm = fade * (self._tm - self._prior_tm) + self._prior_tm + w * f * matched[2]
         self.distance += d
         self.used += 1
+        self._turn_noise = None
 
     def parameters(self) -> tuple[float, float, float]:
         """(distance scale, turn scale, drift rad/m): matched ≈ (s·dx, s·dy, r·dθ + b·d)."""
@@ -106,6 +122,43 @@ class OdometryCalibration:
             float(np.clip(b, -o.max_drift_per_m, o.max_drift_per_m)),
         )
 
+    def add_heading_deviation(self, odom: F64, deviation: float) -> None:
+        """How far (rad) a prior-free scan match turned away from the heading the corrected
+        odometry predicted over the step ``odom`` (dx, dy, dθ): the heading-noise data. Kept
+        apart from the matched poses, which a prior on the heading pulls toward the
+        prediction and would make the noise look smaller than it is."""
+        if not math.isfinite(deviation):
+            return
+        d = math.hypot(odom[0], odom[1])
+        self._rows.append((d, float(odom[2]), deviation, self.distance))
+        while self.distance - self._rows[0][3] > 7.0 * self.options.memory_m:
+            self._rows.pop(0)  # faded below e^-7
+        self._turn_noise = None
+
+    def heading_noise(self, distance: float, turn: float) -> float | None:
+        """1σ (rad) of the corrected odometry's heading change against the matched one over a
+        step of ``distance`` m and ``turn`` rad, as measured on the recent increments (None
+        until the calibration is active)."""
+        if not self.active or len(self._rows) < MIN_NOISE_SAMPLES:
+            return None
+        c = self.turn_noise_model()
+        return math.sqrt(c[0] + c[1] * turn * turn + c[2] * distance * distance)
+
+    def turn_noise_model(self) -> F64:
+        """The heading disagreement's variance model: rad², rad² per rad² turned, rad² per m²
+        driven, fitted (non-negative, faded as the estimate) to the corrected residuals."""
+        if self._turn_noise is None:
+            d, turn, deviation, at = np.array(self._rows).reshape(-1, 4).T
+            fade = np.sqrt(np.exp(-(self.distance - at) / self.options.memory_m))
+            model = np.column_stack([np.ones(len(d)), turn**2, d**2])
+            r2 = deviation**2
+            c = np.zeros(3)
+            if len(d):
+                c = scipy.optimize.nnls(model * fade[:, None], r2 * fade)[0]
+            c[0] = max(c[0], MIN_TURN_VARIANCE)
+            self._turn_noise = c
+        return self._turn_noise
+
     def correct(self, odom: F64) -> F64:
         """The odometry increment with its estimated errors taken out (as is until active)."""
         if not self.active:
@@ -114,13 +167,16 @@ class OdometryCalibration:
         d = math.hypot(odom[0], odom[1])
         return np.array([s * odom[0], s * odom[1], r * odom[2] + b * d])
 
-    def summary(self) -> dict[str, float | int | bool]:
+    def summary(self) -> dict[str, float | int | bool | list[float]]:
         s, r, b = self.parameters()
         return {
             "applied": self.active,
             "distance_scale": s,
             "turn_scale": r,
             "drift_deg_per_m": math.degrees(b),
+            # 1σ of the heading disagreement left: deg, deg per rad turned, deg per m driven
+            # (the three add in quadrature).
+            "heading_noise_deg": [math.degrees(math.sqrt(c)) for c in self.turn_noise_model()],
             "compared_m": self.distance,
             "increments_used": self.used,
             "increments_rejected": self.rejected,

@@ -72,6 +72,24 @@ class PoseExtrapolator:
             return None
         return self.calibration.parameters()[2]
 
+    def heading_noise(self, t: float) -> float | None:
+        """1σ (rad) of the predicted heading change from the last pose to ``t``, by the noise
+        the calibration measured for odometry steps of that length and turn; None without it
+        (no calibration yet, or no odometry over the step)."""
+        now = self.odometry_at(t)
+        if self.calibration is None or self._last_odom is None or now is None:
+            return None
+        step = se2.between(self._last_odom, now)
+        return self.calibration.heading_noise(float(np.hypot(step[0], step[1])), float(step[2]))
+
+    def note_heading_deviation(self, t: float, deviation: float) -> None:
+        """A prior-free match of the scan at ``t`` turned ``deviation`` (rad) away from the
+        predicted heading: data for the calibration's heading-noise model."""
+        now = self.odometry_at(t)
+        if self.calibration is None or self._last_odom is None or now is None:
+            return
+        self.calibration.add_heading_deviation(se2.between(self._last_odom, now), deviation)
+
     def graph_odometry(self, t: float) -> F64 | None:
         """The odometry pose for a graph node at ``t``: corrected by the calibration when that
         is on and ``t`` is the last pose's stamp, else as odometry reports it."""

@@ -36,6 +36,14 @@ class CorrelativeResult:
     pose: F64  # (3,) best pose in the grid frame
     score: float  # penalised mean probability of the best candidate
     num_candidates: int
+    # The best candidate at the initial pose's heading (its translation searched as for the
+    # rest) and its score: how much the best heading beats it says whether the scan, rather
+    # than noise, asks for a turn.
+    unturned_pose: F64 | None = None
+    unturned_score: float = math.nan
+    # The turn (rad, from the initial heading) of the best candidate by mean probability alone,
+    # without the penalties: what the scan says of the heading whatever the prior is.
+    raw_turn: float = math.nan
 
 
 class RealTimeCorrelativeMatcher:
@@ -48,13 +56,13 @@ class RealTimeCorrelativeMatcher:
         p0 = np.asarray(initial_pose, dtype=np.float64)
         pts = np.asarray(points, dtype=np.float64)[:, :2]
         if len(pts) == 0:
-            return CorrelativeResult(p0.copy(), 0.0, 0)
+            return CorrelativeResult(p0.copy(), 0.0, 0, p0.copy(), 0.0)
         window = make_search_window(
             pts, grid.resolution, o.linear_search_window, o.angular_search_window
         )
         scans = discretise_scans(pts, p0, window.angles, grid.origin, grid.resolution)
         n_lin = int(window.bounds[0, 1])
-        a, dx, dy, score = _search(
+        a, dx, dy, score, a0, dx0, dy0, score0, raw_a = _search(
             grid.values,
             VALUE_TO_PROBABILITY,
             scans,
@@ -71,7 +79,17 @@ class RealTimeCorrelativeMatcher:
                 math.remainder(p0[2] + window.angles[a], 2 * math.pi),
             ]
         )
-        return CorrelativeResult(pose, float(score), window.num_candidates)
+        unturned = np.array(
+            [
+                p0[0] + dx0 * grid.resolution,
+                p0[1] + dy0 * grid.resolution,
+                math.remainder(p0[2] + window.angles[a0], 2 * math.pi),
+            ]
+        )
+        raw_turn = float(window.angles[raw_a])
+        return CorrelativeResult(
+            pose, float(score), window.num_candidates, unturned, float(score0), raw_turn
+        )
 
 
 @njit(cache=True)
@@ -84,6 +102,15 @@ def _search(values, table, scans, angles, n_lin, res, w_t, w_r):  # pragma: no c
     acc = np.empty((side, side), dtype=np.float64)
     best = -1.0
     best_a, best_dx, best_dy = 0, 0, 0
+    # The angle nearest zero offset: the initial heading.
+    a0 = 0
+    for a in range(n_ang):
+        if abs(angles[a]) < abs(angles[a0]):
+            a0 = a
+    best0 = -1.0
+    best0_dx, best0_dy = 0, 0
+    best_raw = -1.0  # the best mean probability without the penalty, and its angle
+    raw_a = a0
     inv_n = 1.0 / n
     for a in range(n_ang):
         acc[:, :] = 0.0
@@ -109,8 +136,15 @@ def _search(values, table, scans, angles, n_lin, res, w_t, w_r):  # pragma: no c
                 dx = k - n_lin
                 dy = j - n_lin
                 cost = math.hypot(dx * res, dy * res) * w_t + rot_cost
-                score = acc[j, k] * inv_n * math.exp(-cost * cost)
+                raw = acc[j, k] * inv_n
+                if raw > best_raw:
+                    best_raw = raw
+                    raw_a = a
+                score = raw * math.exp(-cost * cost)
                 if score > best:
                     best = score
                     best_a, best_dx, best_dy = a, dx, dy
-    return best_a, best_dx, best_dy, best
+                if a == a0 and score > best0:
+                    best0 = score
+                    best0_dx, best0_dy = dx, dy
+    return best_a, best_dx, best_dy, best, a0, best0_dx, best0_dy, best0, raw_a
