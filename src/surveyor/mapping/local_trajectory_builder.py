@@ -361,9 +361,9 @@ class LocalTrajectoryBuilder:
     def _prior_search(self, stamp: float) -> RealTimeCorrelativeMatcher:
         """The correlative matcher around the prediction: with the measured heading prior
         while odometry's measured heading noise allows it (heading_prior_below)."""
-        o, rtc = self.options, self.options.real_time_correlative
-        sigma = self.extrapolator.heading_noise(stamp)
-        if o.heading_prior_below is None or sigma is None or sigma > o.heading_prior_below:
+        rtc, limit = self.options.real_time_correlative, self.options.heading_prior_below
+        sigma = None if limit is None else self.extrapolator.heading_noise(stamp)
+        if limit is None or sigma is None or sigma > limit:
             return self.matchers.correlative
         self.heading_priors += 1
         # The score's exp(-(w_r·Δθ)²) is then the Gaussian exp(-Δθ²/2σ²).

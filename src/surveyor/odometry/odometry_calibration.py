@@ -22,6 +22,7 @@ prediction, and the noise would then seem to shrink with every scan.
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 import scipy.optimize
@@ -74,7 +75,7 @@ class OdometryCalibration:
         self._tm = self._prior_tm.copy()
         # Recent steps (odometry distance, odometry turn, heading deviation of a prior-free
         # match, odometry travelled when added) for the heading-noise model.
-        self._rows: list[tuple[float, float, float, float]] = []
+        self._rows: deque[tuple[float, float, float, float]] = deque()
         self._turn_noise: F64 | None = None
         self.distance = 0.0  # m of odometry compared so far
         self.used = 0
@@ -108,7 +109,6 @@ class OdometryCalibration:
         self._tm = fade * (self._tm - self._prior_tm) + self._prior_tm + w * f * matched[2]
         self.distance += d
         self.used += 1
-        self._turn_noise = None
 
     def parameters(self) -> tuple[float, float, float]:
         """(distance scale, turn scale, drift rad/m): matched ≈ (s·dx, s·dy, r·dθ + b·d)."""
@@ -132,13 +132,13 @@ class OdometryCalibration:
         d = math.hypot(odom[0], odom[1])
         self._rows.append((d, float(odom[2]), deviation, self.distance))
         while self.distance - self._rows[0][3] > 7.0 * self.options.memory_m:
-            self._rows.pop(0)  # faded below e^-7
+            self._rows.popleft()  # faded below e^-7
         self._turn_noise = None
 
     def heading_noise(self, distance: float, turn: float) -> float | None:
-        """1σ (rad) of the corrected odometry's heading change against the matched one over a
-        step of ``distance`` m and ``turn`` rad, as measured on the recent increments (None
-        until the calibration is active)."""
+        """1σ (rad) of the corrected odometry's heading change against a prior-free match over
+        a step of ``distance`` m and ``turn`` rad, as measured on the recent steps (None until
+        the calibration is active and has MIN_NOISE_SAMPLES of them)."""
         if not self.active or len(self._rows) < MIN_NOISE_SAMPLES:
             return None
         c = self.turn_noise_model()
@@ -146,10 +146,10 @@ class OdometryCalibration:
 
     def turn_noise_model(self) -> F64:
         """The heading disagreement's variance model: rad², rad² per rad² turned, rad² per m²
-        driven, fitted (non-negative, faded as the estimate) to the corrected residuals."""
+        driven, fitted (non-negative, faded as the estimate) to the squared deviations."""
         if self._turn_noise is None:
             d, turn, deviation, at = np.array(self._rows).reshape(-1, 4).T
-            fade = np.sqrt(np.exp(-(self.distance - at) / self.options.memory_m))
+            fade = np.exp(-0.5 * (self.distance - at) / self.options.memory_m)  # √ of the weight
             model = np.column_stack([np.ones(len(d)), turn**2, d**2])
             r2 = deviation**2
             c = np.zeros(3)

@@ -76,19 +76,27 @@ class PoseExtrapolator:
         """1σ (rad) of the predicted heading change from the last pose to ``t``, by the noise
         the calibration measured for odometry steps of that length and turn; None without it
         (no calibration yet, or no odometry over the step)."""
-        now = self.odometry_at(t)
-        if self.calibration is None or self._last_odom is None or now is None:
+        step = self._calibrated_step_to(t)
+        if step is None:
             return None
-        step = se2.between(self._last_odom, now)
+        assert self.calibration is not None
         return self.calibration.heading_noise(float(np.hypot(step[0], step[1])), float(step[2]))
 
     def note_heading_deviation(self, t: float, deviation: float) -> None:
         """A prior-free match of the scan at ``t`` turned ``deviation`` (rad) away from the
         predicted heading: data for the calibration's heading-noise model."""
+        step = self._calibrated_step_to(t)
+        if step is not None:
+            assert self.calibration is not None
+            self.calibration.add_heading_deviation(step, deviation)
+
+    def _calibrated_step_to(self, t: float) -> F64 | None:
+        """The raw odometry step from the last pose to ``t`` when a calibration would use it
+        (None without a calibration, a last pose's odometry, or odometry at ``t``)."""
+        if self.calibration is None or self._last_odom is None:
+            return None
         now = self.odometry_at(t)
-        if self.calibration is None or self._last_odom is None or now is None:
-            return
-        self.calibration.add_heading_deviation(se2.between(self._last_odom, now), deviation)
+        return None if now is None else se2.between(self._last_odom, now)
 
     def graph_odometry(self, t: float) -> F64 | None:
         """The odometry pose for a graph node at ``t``: corrected by the calibration when that
