@@ -61,7 +61,7 @@ LEVER_ARM = 0.2  # m
 PERFECT_MUST = 0.05  # m ATE, corrected logs with their own odometry
 GOAL = 0.10  # m ATE, corrupted odometry
 THIN_MUST, LEVER_MUST = 2.0, 1.1  # ratios to the full-rate relation error
-KNOWN_MUST = 0.8  # share of the map's known area that the reference map knows too
+KNOWN_MUST = 0.8  # share of the map's known area within 0.1 m of the reference's known area
 
 
 @dataclass
@@ -86,15 +86,19 @@ def run_all(runs: list[Run], workers: int) -> None:
             print(f"  {r.name}: {r.wall:.0f} s, profile {r.report.get('profile')}", flush=True)
 
 
-def consistency(reference: Path, mapped: Path) -> tuple[float, float]:
-    """(share of ``mapped``'s known area known to ``reference``, p95 distance of its walls to
-    the reference's walls in m) after alignment: a doubled or turned corridor lies where the
-    reference knows nothing."""
+def consistency(reference: Path, mapped: Path) -> tuple[float, float, float]:
+    """(share of ``mapped``'s known area within 0.1 m of the reference's known area, the share
+    the reference knows exactly, p95 distance of its walls to the reference's walls in m) after
+    alignment: a doubled or turned corridor lies where the reference knows nothing."""
     out, _ = run_surveyor(
         "compare-maps", str(reference / "map.yaml"), str(mapped / "map.yaml"), "--json"
     )
     c = json.loads(out)
-    return float(c["b_known_in_a"]), float(c["distance_b_to_a_p95_m"])
+    return (
+        float(c["b_known_near_a"]),
+        float(c["b_known_in_a"]),
+        float(c["distance_b_to_a_p95_m"]),
+    )
 
 
 # --- CARMEN cases ---------------------------------------------------------------------------
@@ -137,8 +141,8 @@ def carmen_runs(data: Path) -> tuple[list[Run], dict[str, np.ndarray]]:
 def carmen_table(runs: dict[str, Run], truths: dict[str, np.ndarray]) -> list[str]:
     rows = [
         "| log | odometry | profile | ATE mean (m) | ATE RMSE (m) | target (m) | known in ref. | "
-        "walls p95 (m) | loop closures | wall (s) |",
-        "|---|---|---|---:|---:|---|---:|---:|---:|---:|",
+        "exactly | walls p95 (m) | loop closures | wall (s) |",
+        "|---|---|---|---:|---:|---|---:|---:|---:|---:|---:|",
     ]
     misses: list[str] = []
     for name, (_stem, peer) in CARMEN.items():
@@ -153,7 +157,7 @@ def carmen_table(runs: dict[str, Run], truths: dict[str, np.ndarray]) -> list[st
         for key, what, target in keys:
             r = runs[key]
             mean, rmse = scanner_ate(r.out, truths[name])
-            known, p95 = consistency(ref, r.out)
+            known, exact, p95 = consistency(ref, r.out)
             limit = PERFECT_MUST if what.startswith("perfect") else peer
             if mean > limit:
                 misses.append(f"{key} {mean:.3f} m > {limit}")
@@ -162,7 +166,7 @@ def carmen_table(runs: dict[str, Run], truths: dict[str, np.ndarray]) -> list[st
             rows.append(
                 f"| {name} | {what} | {r.report.get('profile') or 'none'} | {mean:.3f} | "
                 f"{rmse:.3f} | "
-                f"{target} | {known:.2f} | {p95:.3f} | "
+                f"{target} | {known:.2f} | {exact:.2f} | {p95:.3f} | "
                 f"{r.report.get('loop_closure_constraints')} | {r.wall:.0f} |"
             )
     zero = runs["zero/aces"].report
@@ -220,8 +224,8 @@ def relations_on(out: Path, rel_path: Path, kept: np.ndarray) -> float:
 def bag_table(runs: dict[str, Run], data: Path) -> list[str]:
     rows = [
         "| log | variant | profile | scans | rel. error (m) | full rate, same relations (m) | "
-        "ratio | must | known in ref. | walls p95 (m) | wall (s) |",
-        "|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|",
+        "ratio | must | known in ref. | exactly | walls p95 (m) | wall (s) |",
+        "|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|",
     ]
     misses: list[str] = []
     for name in BAGS:
@@ -232,7 +236,7 @@ def bag_table(runs: dict[str, Run], data: Path) -> list[str]:
             kept = np.sort(read_tum(r.out / "scan_poses.tum").stamps)
             err = relations_on(r.out, rel, kept)
             base = relations_on(full.out, rel, kept)
-            known, p95 = consistency(full.out, r.out)
+            known, exact, p95 = consistency(full.out, r.out)
             ratio = err / base
             if ratio > must:
                 misses.append(f"{variant}/{name} ratio {ratio:.2f} > {must}")
@@ -246,7 +250,8 @@ def bag_table(runs: dict[str, Run], data: Path) -> list[str]:
             rows.append(
                 f"| {name} | {what} | {r.report.get('profile') or 'none'} | "
                 f"{r.report.get('scans_used')} | "
-                f"{err:.4f} | {base:.4f} | {ratio:.2f} | ≤ {must} | {known:.2f} | {p95:.3f} | "
+                f"{err:.4f} | {base:.4f} | {ratio:.2f} | ≤ {must} | {known:.2f} | {exact:.2f} | "
+                f"{p95:.3f} | "
                 f"{r.wall:.0f} |"
             )
     return rows + [""] + _verdict(misses)
@@ -286,8 +291,11 @@ def main() -> None:
             "against the corrected poses, SE(2)-aligned, scans paired in file order. Map "
             "consistency against the corrected poses' map (`surveyor map --method odometry` of "
             "the corrected log), by `surveyor compare-maps`: known in ref. is the share of the "
-            "map's known area that the reference knows too (a corridor mapped twice or turned "
-            f"lies where the reference knows nothing), must ≥ {KNOWN_MUST}; walls p95 is the "
+            "map's known area within 0.1 m of the reference's known area (`b_known_near_a`: a "
+            "corridor mapped twice or turned lies metres from anything the reference knows, "
+            "while the one-cell-wide fans of rays through doors and windows miss each other by "
+            f"a cell in two maps of one building), must ≥ {KNOWN_MUST}; exactly is the share "
+            "the reference knows itself (`b_known_in_a`); walls p95 is the "
             "95th percentile distance of the map's walls to the reference's (information: "
             "it leaves out what lies outside the reference's known area).",
             "",
@@ -302,8 +310,8 @@ def main() -> None:
             "error at "
             "the scanner over the relations whose two scans the variant kept, against the "
             "full-rate run "
-            "on the same relations; map consistency (known in ref., must ≥ "
-            f"{KNOWN_MUST}, and walls p95) against the full-rate run's map.",
+            "on the same relations; map consistency (known in ref. within 0.1 m, must ≥ "
+            f"{KNOWN_MUST}; exactly; walls p95) against the full-rate run's map.",
             "",
             *bag_table({r.name: r for r in runs_b}, args.data),
             "",

@@ -99,6 +99,21 @@ def test_a_closure_to_a_solved_submap_predicts_the_node_in_the_others_that_solve
     assert recent.prediction(1, 1, nodes, submaps, travel=float) is None
 
 
+def test_a_submap_still_active_at_the_solve_predicts_no_other() -> None:
+    """Submap 0 took node 0 after the solve (it was still active): a local SLAM failure may
+    have turned what it holds since, so a closure to it places nothing else."""
+    submaps = [_entry([0.0, 0.0, 0.0]), _entry([10.0, 0.0, math.pi / 2])]
+    nodes = [_node(np.array([5.0, 0.0, 0.0])), _node(np.array([6.0, 0.0, 0.0]))]
+    recent = RecentClosures()
+    recent.forget_solved(0, 2)
+    submaps[0].node_ids = [0]
+    recent.add([_closure(0, 0, np.array([5.0, 0.0, 0.0]))], submaps)
+    assert recent.prediction(1, 1, nodes, submaps, travel=float) is None
+    got = recent.prediction(0, 1, nodes, submaps, travel=float)  # its own frame still predicts
+    assert got is not None
+    np.testing.assert_allclose(got[0], [6.0, 0.0, 0.0], atol=1e-12)
+
+
 def test_honoured_ties_are_the_closures_the_poses_satisfy() -> None:
     submaps = [SubmapEntry(None, np.zeros(3))]  # type: ignore[arg-type]  # only its pose is read
     nodes = [_node(np.array([1.0, 0.0, 0.0])), _node(np.array([2.0, 0.0, 0.0]))]

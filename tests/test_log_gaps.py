@@ -54,6 +54,19 @@ def test_the_search_after_a_gap_widens_with_the_travel_and_lasts_its_nodes() -> 
     assert s.window(7.0, 0.5)[1] == np.pi  # never more than all headings
 
 
+def test_a_gap_beyond_the_ordinary_window_is_searched_until_linked() -> None:
+    """3σ of a 30 m gap at 0.02 rad/m is 1.8 rad, beyond a 0.5 rad ordinary window: the
+    ordinary searches after it could never link the part, so the gap's search lasts (at most)
+    ten times as many nodes; a 2 m gap inside the window lasts its nodes."""
+    from surveyor.mapping.pose_graph.gap_search import START_NODES_FACTOR, GapSearch
+
+    s = GapSearch(nodes=3, translation_noise=0.01, max_window=(7.0, 0.5))
+    s.gap(30.0, rotation_noise=0.02)
+    assert s.beyond_ordinary_window() and s.left == 3 * START_NODES_FACTOR
+    s.gap(2.0, rotation_noise=0.02)  # 3σ: 0.12 rad, 0.18 m
+    assert not s.beyond_ordinary_window() and s.left == 3
+
+
 def test_the_nodes_after_a_gap_share_every_submap_in_the_radius() -> None:
     from surveyor.mapping.pose_graph.gap_search import GapSearch
 

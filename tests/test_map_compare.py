@@ -17,6 +17,7 @@ from typer.testing import CliRunner
 from surveyor.cli.main import app
 from surveyor.eval.map_compare import (
     EmptyMapError,
+    MapCompareOptions,
     NoOverlapError,
     compare_maps,
     resample_into,
@@ -104,6 +105,26 @@ def test_known_area_of_b_outside_a_is_measured_one_way() -> None:
     grown[[0, -1], g.shape[1] :] = 1.0
     more = compare_maps(MAP_A, OccupancyMap(grown, MAP_A.resolution, MAP_A.origin), (0.0, 0.0, 0.0))
     assert more.b_known_in_a == pytest.approx(g.shape[1] / grown.shape[1], abs=1e-6)
+
+
+def test_known_area_near_a_forgives_a_cell_not_a_corridor() -> None:
+    """B knowing one column of cells beyond A's known area (a ray's end a cell longer) is near
+    A; B knowing a 2 m strip A never saw is not, beyond the tolerance of two cells."""
+    g = MAP_A.grid
+    cols = g.shape[1]
+
+    def cut(k: int) -> OccupancyMap:  # A with its last k columns unknown
+        a = g.copy()
+        a[:, cols - k :] = np.nan
+        return OccupancyMap(a, MAP_A.resolution, MAP_A.origin)
+
+    one = compare_maps(cut(1), MAP_A, transform=(0.0, 0.0, 0.0))
+    assert one.b_known_in_a < 1.0 and one.b_known_near_a == pytest.approx(1.0)
+    strip = int(2.0 / RES)
+    more = compare_maps(cut(strip), MAP_A, transform=(0.0, 0.0, 0.0))
+    tolerated = int(round(MapCompareOptions().known_tolerance_m / RES))
+    assert more.b_known_in_a == pytest.approx((cols - strip) / cols, abs=1e-6)
+    assert more.b_known_near_a == pytest.approx((cols - strip + tolerated) / cols, abs=1e-6)
 
 
 def test_ssim_of_a_map_with_itself_is_one() -> None:

@@ -20,7 +20,10 @@ Comparison, on A's grid with B resampled into it (nearest cell) under the transf
 - ``overlap``: cells known in both over cells known in either (intersection over union);
   ``b_known_in_a``: the share of B's known area that A knows too (B's own cells, so parts of B
   beyond A's grid count as unknown to A). A corridor B mapped twice or turned lies where A knows
-  nothing; a B that saw less than A (a log with stretches cut out) still scores near 1;
+  nothing; a B that saw less than A (a log with stretches cut out) still scores near 1.
+  ``b_known_near_a`` counts B's known cells within ``known_tolerance_m`` of A's known area: the
+  fans of single rays through doors and windows, one cell wide, miss each other by a cell in
+  two maps of one building, while a turned corridor lies metres off;
 - SSIM (``skimage.metrics.structural_similarity``, square window of ``ssim_win_size`` cells,
   default 7, uniform weights, ``data_range=1`` on the probabilities): the SSIM map of the two
   grids with every cell outside the overlap read as 0.5 in both. ``ssim`` is its mean over the
@@ -82,6 +85,9 @@ class MapCompareOptions(BaseModel):
     distance_cap_m: float = Field(0.5, gt=0.0)
     # distances: an occupied cell counts if it is within this (m) of the other map's known area
     known_margin_m: float = Field(0.3, ge=0.0)
+    # b_known_near_a: B's known cells within this (m) of A's known area count as known to A
+    # (two cells of a 5 cm map: a cell of alignment error and one of the rays' discretization)
+    known_tolerance_m: float = Field(0.1, ge=0.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -93,6 +99,7 @@ class MapComparison:
     overlap: float  # known in both / known in either (on A's grid)
     overlap_area_m2: float
     b_known_in_a: float  # B's known area that A knows too / B's known area
+    b_known_near_a: float  # the same, A's known area grown by known_tolerance_m
     distance_mean_m: float  # both directions pooled
     distance_p95_m: float
     distance_a_to_b_mean_m: float  # A's occupied cells to B's nearest occupied cell
@@ -118,6 +125,7 @@ class MapComparison:
             "overlap": self.overlap,
             "overlap_area_m2": self.overlap_area_m2,
             "b_known_in_a": self.b_known_in_a,
+            "b_known_near_a": self.b_known_near_a,
             "match_inliers": self.match_inliers,
         }
 
@@ -346,6 +354,12 @@ def _stats(d: F64) -> tuple[float, float]:
     return float(np.mean(d)), float(np.percentile(d, 95))
 
 
+def _known_share(cells: NDArray[np.bool_], a: OccupancyMap, b: OccupancyMap) -> float:
+    """The area of ``cells`` (on A's grid) over B's known area, at most 1."""
+    b_area = float(np.count_nonzero(np.isfinite(b.grid))) * b.resolution**2
+    return min(1.0, float(np.count_nonzero(cells)) * a.resolution**2 / b_area)
+
+
 def compare_maps(
     a: OccupancyMap,
     b: OccupancyMap,
@@ -378,6 +392,8 @@ def compare_maps(
     near = structure_mask(occ, both, opts.ssim_win_size)
     ssim = float(np.mean(smap[near])) if near.any() else float(np.mean(smap[both]))
     d_ab, d_ba = map_distances(ga, gb, a.resolution, opts)
+    unknown_a = ~np.isfinite(ga)
+    near_a = ndimage.distance_transform_edt(unknown_a) * a.resolution <= opts.known_tolerance_m
     m_all, p_all = _stats(np.concatenate([d_ab, d_ba]))
     m_ab, p_ab = _stats(d_ab)
     m_ba, p_ba = _stats(d_ba)
@@ -388,12 +404,8 @@ def compare_maps(
         ssim_overlap=float(np.mean(smap[both])),
         overlap=float(np.count_nonzero(both)) / float(np.count_nonzero(either)),
         overlap_area_m2=float(np.count_nonzero(both)) * a.resolution**2,
-        b_known_in_a=min(
-            1.0,
-            float(np.count_nonzero(both))
-            * a.resolution**2
-            / (float(np.count_nonzero(np.isfinite(b.grid))) * b.resolution**2),
-        ),
+        b_known_in_a=_known_share(both, a, b),
+        b_known_near_a=_known_share(near_a & np.isfinite(gb), a, b),
         distance_mean_m=m_all,
         distance_p95_m=p_all,
         distance_a_to_b_mean_m=m_ab,

@@ -11,8 +11,9 @@ in the submap, and local SLAM says how the later node moved since, which it know
 over a few metres: together they predict the later node, off only by the drift over the travel
 between the two nodes. :class:`RecentClosures` keeps what that prediction needs: per submap, the
 newest closure accepted since the last solve; and the newest closure to any submap the last solve
-placed, which predicts every node or submap added since in the frame of everything that solve
-placed. A solve forgets them (honoured, they are ties; not honoured, they are suspect).
+placed whole (finished before it), which predicts every node or submap added since in the frame
+of everything that solve placed. A solve forgets them (honoured, they are ties; not honoured,
+they are suspect).
 """
 
 from __future__ import annotations
@@ -66,8 +67,12 @@ class RecentClosures:
             held = self._newest.get(c.submap_id)
             if held is None or c.node_id >= held[0]:
                 self._newest[c.submap_id] = (c.node_id, np.array(c.relative, dtype=np.float64))
+            # Only a submap finished before the solve is placed as a whole: one still active
+            # then took scans the solve never saw, which a local SLAM failure may have turned.
+            ids = submaps[c.submap_id].node_ids if c.submap_id < self._solved_submaps else [-1]
             if (
                 c.submap_id < self._solved_submaps
+                and (not ids or ids[-1] < self._solved_nodes)
                 and c.node_id >= self._solved_nodes
                 and (self._placed is None or c.node_id >= self._placed[0])
             ):

@@ -3,7 +3,10 @@
 Across a gap (local_slam.gap_seconds) a node is tied to the ones before only by the prediction,
 whose error grows with the distance predicted (pose_graph.gap_*_noise per metre). The first
 nodes after it are searched against the finished submaps in a radius and a window widened by
-three times that error, so the part after the gap can be put back where it belongs. The estimate
+three times that error, so the part after the gap can be put back where it belongs. Where
+that error is beyond the ordinary loop-closure window (``max_window``), the ordinary searches
+that follow could never put the part in place: the nodes after such a gap are searched this way
+until the part is linked, as after a trajectory's start. The estimate
 can sit nearer other submaps than its own, so the nodes share every submap in that radius
 between them, nearest first, and their matches are kept only when several agree on the one rigid
 motion that puts the part after the gap in place.
@@ -36,17 +39,28 @@ class GapSearch:
     count: int = 0  # gaps so far: the agreement group of the matches after the last one
     taken: int = 0  # nodes searched since the last gap
     first_node: int = 0  # the first node after the last gap
+    # (linear m, angular rad) half-widths of the ordinary loop-closure search
+    max_window: tuple[float, float] = (math.inf, math.inf)
 
     def gap(self, distance: float, rotation_noise: float) -> None:
         """A node after a gap across which ``distance`` m were predicted, the heading with a
         1σ error of ``rotation_noise`` rad per metre."""
         self.rotation_noise = rotation_noise
-        # A trajectory's start may take longer to recognise: searched until linked, for at
-        # most START_NODES_FACTOR times as many nodes.
-        self.left = self.nodes * (START_NODES_FACTOR if distance >= UNKNOWN_TRAVEL else 1)
         self.distance = max(distance, 1.0)
         self.count += 1
         self.taken = 0
+        # A trajectory's start, or a gap the ordinary window cannot cover, may take longer to
+        # recognise: searched until linked, for at most START_NODES_FACTOR times as many nodes.
+        self.left = self.nodes * (START_NODES_FACTOR if self.beyond_ordinary_window() else 1)
+
+    def beyond_ordinary_window(self) -> bool:
+        """Whether the gap's 3σ error exceeds the ordinary search's window."""
+        lin, ang = self.max_window
+        return (
+            self.distance >= UNKNOWN_TRAVEL
+            or 3.0 * self.position_error() > lin
+            or 3.0 * self.rotation_noise * self.distance > ang
+        )
 
     def take(self) -> bool:
         """Whether the node being added is one of those after a gap (counts it off)."""

@@ -100,6 +100,7 @@ class PoseGraph:
             saturation_distance(options.search_window, *self._max_window)
         )
         self.gap_search = GapSearch(options.gap_search_nodes, options.gap_translation_noise)
+        self.gap_search.max_window = self._max_window
         self._ties: list[tuple[int, int]] = []  # (node, submap) loop closures already optimized
         self.recent = RecentClosures()  # and those found since the last solve
         # Trajectories after the first: where each started and when it was linked in.
@@ -220,11 +221,8 @@ class PoseGraph:
     def _gap_noise(self, distance: float, heading_drift: float | None) -> float:
         """The heading's 1σ per metre across a gap (see the options), and the search after it."""
         o = self.options
-        noise = (
-            o.gap_rotation_noise
-            if heading_drift is None
-            else max(o.gap_min_rotation_noise, abs(heading_drift))
-        )
+        drift = o.gap_rotation_noise if heading_drift is None else abs(heading_drift)
+        noise = drift if heading_drift is None else max(o.gap_min_rotation_noise, drift)
         self.gap_search.gap(distance, noise)
         return noise
 
