@@ -7,8 +7,8 @@ DATA   ?= ../shared/data
 .PHONY: install demo test lint format bench bench-info bench-slam2d bench-odometry bench-fusion \
 	bench-sensors bench-filters bench-localization bench-localize-logs bench-localize-sim bench-fuzz \
 	bench-long-run bench-planners bench-navigation bench-baselines bench-map-measure \
-	bench-map-compare bench-lidar-imu bench-robustness bench-multi-trajectory bench-lidar-odometry \
-	bench-octree bench-ground-removal bench-map3d clean
+	bench-map-compare bench-lidar-imu bench-robustness bench-carmen-reference bench-multi-trajectory \
+	bench-lidar-odometry bench-octree bench-ground-removal bench-map3d clean
 
 install: $(VENV)/.installed
 
@@ -36,8 +36,8 @@ format: install
 bench: bench-info bench-slam2d bench-odometry bench-fusion bench-sensors bench-filters \
 	bench-localization bench-localize-logs bench-localize-sim bench-fuzz bench-long-run \
 	bench-planners bench-navigation bench-baselines bench-map-measure bench-map-compare \
-	bench-lidar-imu bench-robustness bench-multi-trajectory bench-lidar-odometry bench-octree \
-	bench-ground-removal bench-map3d
+	bench-lidar-imu bench-robustness bench-carmen-reference bench-multi-trajectory \
+	bench-lidar-odometry bench-octree bench-ground-removal bench-map3d
 
 bench-info: install
 	$(PY) benchmarks/bench_info.py --data $(DATA)
@@ -95,6 +95,10 @@ bench-multi-trajectory: install
 
 bench-robustness: install
 	$(PY) benchmarks/bench_robustness.py --data $(DATA)
+
+# needs bench-robustness's outputs
+bench-carmen-reference: install
+	$(PY) benchmarks/bench_carmen_reference.py --data $(DATA)
 
 bench-lidar-odometry: install
 	$(PY) benchmarks/bench_lidar_odometry.py --data $(DATA)
