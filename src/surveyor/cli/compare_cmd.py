@@ -45,6 +45,8 @@ def _table(summary: dict[str, object]) -> list[str]:
         f"transform B→A  x {x:.3f} m, y {y:.3f} m, yaw {math.degrees(yaw):.2f}° ({how}; "
         f"{100 * summary['match_inliers']:.0f} % of B's occupied cells on A's)",  # type: ignore[operator]
         f"overlap        {100 * summary['overlap']:.1f} % ({summary['overlap_area_m2']:.1f} m²)",  # type: ignore[operator]
+        f"B known to A   {100 * summary['b_known_in_a']:.1f} % of B's known area "  # type: ignore[operator]
+        f"({100 * summary['b_known_near_a']:.1f} % within {summary['known_tolerance_m']:g} m)",  # type: ignore[operator]
         f"SSIM           {m('ssim')} near structure, {m('ssim_overlap')} over the whole overlap",
         f"{'distance (m)':<14} {'mean':>7} {'p95':>7}",
         f"{'  symmetric':<14} {m('distance_mean_m'):>7} {m('distance_p95_m'):>7}",

@@ -100,6 +100,7 @@ class MapComparison:
     overlap_area_m2: float
     b_known_in_a: float  # B's known area that A knows too / B's known area
     b_known_near_a: float  # the same, A's known area grown by known_tolerance_m
+    known_tolerance_m: float
     distance_mean_m: float  # both directions pooled
     distance_p95_m: float
     distance_a_to_b_mean_m: float  # A's occupied cells to B's nearest occupied cell
@@ -126,6 +127,7 @@ class MapComparison:
             "overlap_area_m2": self.overlap_area_m2,
             "b_known_in_a": self.b_known_in_a,
             "b_known_near_a": self.b_known_near_a,
+            "known_tolerance_m": self.known_tolerance_m,
             "match_inliers": self.match_inliers,
         }
 
@@ -406,6 +408,7 @@ def compare_maps(
         overlap_area_m2=float(np.count_nonzero(both)) * a.resolution**2,
         b_known_in_a=_known_share(both, a, b),
         b_known_near_a=_known_share(near_a & np.isfinite(gb), a, b),
+        known_tolerance_m=opts.known_tolerance_m,
         distance_mean_m=m_all,
         distance_p95_m=p_all,
         distance_a_to_b_mean_m=m_ab,
