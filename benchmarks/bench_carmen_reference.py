@@ -15,8 +15,7 @@ It also checks every corrected pose's heading against its neighbours: each scan 
 hits-only grid of the scans 2 to 30 places before and after it, put at their corrected poses, at
 its own corrected pose and turned about it by up to ±60°. A scan that scores at least
 ``TURNED_GAIN`` times better turned by more than ``TURNED_MIN_DEG`` has a corrected heading its
-own neighbours contradict. The scans are the suite's perfect runs' node hits (a node per scan
-but the few the motion filter dropped).
+own neighbours contradict. The scans are the log's own FLASER ranges.
 
 Needs the robustness suite's outputs (``make bench-robustness``); writes the
 ``## CARMEN corrected poses against the bag maps (bench-carmen-reference)`` section.
@@ -56,6 +55,7 @@ CELL = 0.05  # m
 TURNS_DEG = np.arange(-60.0, 60.5, 0.5)
 TURNED_MIN_DEG = 3.0
 TURNED_GAIN = 1.3
+MAX_RANGE = 40.0  # m; longer ranges are CARMEN's no-return values
 
 
 def clock_offset(carmen: Path, bag: Path) -> float:
@@ -88,18 +88,29 @@ def bag_poses_at(bag_run: Path, stamps: np.ndarray) -> tuple[np.ndarray, np.ndar
     return np.c_[x[:, 0, 3], x[:, 1, 3], np.arctan2(x[:, 1, 0], x[:, 0, 0])], ok
 
 
+def flaser_scans(log: Path) -> list[np.ndarray]:
+    """Every FLASER scan's returns (N, 2) in the laser frame, in file order: n ranges over
+    180° from -90° (the CARMEN reader's convention without a fov PARAM)."""
+    scans = []
+    with gzip.open(log, "rt") as f:
+        for line in f:
+            if not line.startswith("FLASER"):
+                continue
+            tok = line.split()
+            n = int(tok[1])
+            r = np.array(tok[2 : 2 + n], float)
+            a = np.linspace(-np.pi / 2, np.pi / 2, n)
+            ok = (r > 0.05) & (r < MAX_RANGE)
+            scans.append(np.c_[r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])])
+    return scans
+
+
 def contradicted_headings(
-    poses: np.ndarray, state: Path, scan_stamps: np.ndarray
+    poses: np.ndarray, scans: list[np.ndarray]
 ) -> list[tuple[int, float, float, float]]:
     """(scan, turn °, score at the corrected pose, score turned) of the scans whose corrected
-    heading their neighbours contradict (see the module). ``scan_stamps``: the run's stamp of
-    every scan, in file order (a scan without a node is left out)."""
-    s = np.load(state)
-    off, hits = s["node_hits_offset"], s["node_hits"].astype(np.float64)
-    scan_of = np.searchsorted(scan_stamps, s["node_stamp"])
-    local: dict[int, np.ndarray] = {
-        int(k): hits[off[n] : off[n + 1]] for n, k in enumerate(scan_of) if k < len(poses)
-    }
+    heading their neighbours contradict (see the module)."""
+    local = dict(enumerate(scans))
     out = []
     for k in local:
         near = [j for j in range(k - NEIGHBOURS, k + NEIGHBOURS + 1) if abs(j - k) > 1]
@@ -147,8 +158,7 @@ def main() -> None:
             continue
         stamps, truth = read_flaser_poses(log)
         stamps = np.asarray(stamps, float)
-        run = read_tum(perfect / "scan_poses.tum")
-        slam = run.se2()
+        slam = read_tum(perfect / "scan_poses.tum").se2()
         vs_corrected = ate_mean(slam, truth)
         cells = ["–", "–", "–", "–"]
         if bag is not None and (OUT / "full" / name / "scan_poses.tum").exists():
@@ -160,7 +170,7 @@ def main() -> None:
                 f"{ate_mean(truth[ok], ref[ok]):.3f}",
                 f"{ate_mean(slam[ok], ref[ok]):.3f}",
             ]
-        bad = contradicted_headings(truth, perfect / "state.npz", run.stamps)
+        bad = contradicted_headings(truth, flaser_scans(log))
         med = f"{np.median([abs(b[1]) for b in bad]):.1f}" if bad else "–"
         rows.append(
             f"| {name} | {len(truth)} | {' | '.join(cells)} | {vs_corrected:.3f} | "
