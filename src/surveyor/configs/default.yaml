@@ -8,7 +8,7 @@ input:  # which topics and frames the job reads, and how odometry enters
   scan_topic: null  # LaserScan topic to map; null: the first LaserScan topic
   odom_topic: null  # Odometry topic; null: the first Odometry topic
   use_odometry: true  # use wheel odometry for the pose prediction (false: laser only)
-  tracking_frame: base_link  # frame whose trajectory is estimated (scans are moved into it through the log's TF)
+  tracking_frame: base_link  # frame whose trajectory is estimated (scans, and odometry of another body frame, are moved onto it through the log's TF)
   echo: first  # return used of multi-echo laser beams: first, last or strongest
   odometry_wait_seconds: 1.0  # s (log time) a scan waits for odometry covering its stamp before going on without
   start: null  # s after the log's first stamp from which messages are used; null: from the beginning

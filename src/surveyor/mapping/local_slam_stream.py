@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from surveyor.core import se2
 from surveyor.core.arrays import F64
 from surveyor.core.messages import Imu, LaserScan, Odometry, TransformStamped, WheelState
 from surveyor.mapping.gravity_alignment import GravityEstimator
@@ -89,6 +90,7 @@ class LocalSlamStream:
         if inputs.rotate_with_imu:
             self.gyro = GyroYaw(gravity_samples=c.fusion.imu.gravity_samples)
         self._imu_mounted = False
+        self._odometry_mounted = False
         r = config.range
         self.scans = ScanInput(
             c.tracking_frame,
@@ -127,8 +129,25 @@ class LocalSlamStream:
 
     def add_odometry(self, msg: Odometry | WheelState) -> None:
         if self.odometry is not None:
+            if not self._odometry_mounted:
+                self._mount_odometry(msg)
             self.odometry.add(msg)
             self._release_covered()
+
+    def _mount_odometry(self, msg: Odometry | WheelState) -> None:
+        """Put the odometry's body frame on the tracking frame, once the transform is known
+        (odometry of the tracking frame itself needs none)."""
+        assert self.odometry is not None
+        body = msg.child_frame_id if isinstance(msg, Odometry) else msg.frame_id
+        tracking = self.config.input.tracking_frame
+        if body in ("", tracking):
+            self._odometry_mounted = True
+            return
+        pose = self.scans.known_mount(body, msg.stamp)
+        if pose is not None:
+            self._odometry_mounted = True
+            if np.any(np.abs(pose) > 1e-9):
+                self.odometry.mount = se2.inverse(pose)
 
     def add_imu(self, msg: Imu) -> None:
         if not self._imu_mounted and (self.gravity is not None or self.gyro is not None):

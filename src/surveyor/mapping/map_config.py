@@ -23,6 +23,8 @@ class MapInputOptions(BaseModel):
     scan_topic: str | None = None  # default: the first LaserScan topic
     odom_topic: str | None = None  # default: the first Odometry topic
     use_odometry: bool = True
+    # The frame whose trajectory is estimated: scans, and odometry of another body frame, are
+    # moved onto it through the log's TF.
     tracking_frame: str = "base_link"
     echo: EchoMode = EchoMode.FIRST
     # Scans wait this long (log time) for odometry covering their stamp before going on without.

@@ -77,6 +77,14 @@ class ScanInput:
         self._mounts[frame] = pose
         return pose
 
+    def known_mount(self, frame: str, stamp: float) -> F64 | None:
+        """The pose of ``frame`` in the tracking frame (x, y, yaw), None (no warning) while the
+        tree does not know it."""
+        try:
+            return self.tree.lookup_2d(self.tracking_frame, frame, stamp)
+        except TransformError:
+            return None
+
     def transform(self, frame: str, stamp: float) -> F64 | None:
         """The 4×4 pose of ``frame`` (an IMU's) in the tracking frame, None (and a warning)
         when the tree does not know it."""
