@@ -110,11 +110,10 @@ def contradicted_headings(
 ) -> list[tuple[int, float, float, float]]:
     """(scan, turn °, score at the corrected pose, score turned) of the scans whose corrected
     heading their neighbours contradict (see the module)."""
-    local = dict(enumerate(scans))
     out = []
-    for k in local:
-        near = [j for j in range(k - NEIGHBOURS, k + NEIGHBOURS + 1) if abs(j - k) > 1]
-        world = [se2.transform_points(poses[j], local[j]) for j in near if j in local]
+    for k, scan in enumerate(scans):
+        near = range(max(0, k - NEIGHBOURS), min(len(scans), k + NEIGHBOURS + 1))
+        world = [se2.transform_points(poses[j], scans[j]) for j in near if abs(j - k) > 1]
         pts = np.vstack(world)
         lo = pts.min(axis=0) - 1.0
         shape = ((pts.max(axis=0) + 1.0 - lo) / CELL).astype(int) + 1
@@ -129,7 +128,7 @@ def contradicted_headings(
         )
         scores = []
         for pose in turned:
-            q = ((se2.transform_points(pose, local[k]) - lo) / CELL).astype(int)
+            q = ((se2.transform_points(pose, scan) - lo) / CELL).astype(int)
             ok = (q >= 0).all(axis=1) & (q[:, 0] < shape[0]) & (q[:, 1] < shape[1])
             scores.append(float(grid[q[ok, 1], q[ok, 0]].mean()) if ok.any() else 0.0)
         here, best = scores[len(TURNS_DEG) // 2], int(np.argmax(scores))
@@ -153,7 +152,7 @@ def main() -> None:
     for name, (stem, bag) in LOGS.items():
         log = args.data / "carmen" / f"{stem}-corrected.log.gz"
         perfect = OUT / "perfect" / name
-        if not log.exists() or not (perfect / "state.npz").exists():
+        if not log.exists() or not (perfect / "scan_poses.tum").exists():
             print(f"{name}: skipped, needs {log} and {perfect} (make bench-robustness)")
             continue
         stamps, truth = read_flaser_poses(log)

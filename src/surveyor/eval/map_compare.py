@@ -394,8 +394,8 @@ def compare_maps(
     near = structure_mask(occ, both, opts.ssim_win_size)
     ssim = float(np.mean(smap[near])) if near.any() else float(np.mean(smap[both]))
     d_ab, d_ba = map_distances(ga, gb, a.resolution, opts)
-    unknown_a = ~np.isfinite(ga)
-    near_a = ndimage.distance_transform_edt(unknown_a) * a.resolution <= opts.known_tolerance_m
+    near_a = ndimage.distance_transform_edt(~np.isfinite(ga)) * a.resolution
+    near_a = near_a <= opts.known_tolerance_m
     m_all, p_all = _stats(np.concatenate([d_ab, d_ba]))
     m_ab, p_ab = _stats(d_ab)
     m_ba, p_ba = _stats(d_ba)

@@ -67,17 +67,19 @@ class RecentClosures:
             held = self._newest.get(c.submap_id)
             if held is None or c.node_id >= held[0]:
                 self._newest[c.submap_id] = (c.node_id, np.array(c.relative, dtype=np.float64))
-            # Only a submap finished before the solve is placed as a whole: one still active
-            # then took scans the solve never saw, which a local SLAM failure may have turned.
-            ids = submaps[c.submap_id].node_ids if c.submap_id < self._solved_submaps else [-1]
             if (
-                c.submap_id < self._solved_submaps
-                and (not ids or ids[-1] < self._solved_nodes)
+                self._placed_whole(c.submap_id, submaps)
                 and c.node_id >= self._solved_nodes
                 and (self._placed is None or c.node_id >= self._placed[0])
             ):
                 where = se2.compose(submaps[c.submap_id].global_pose, c.relative)
                 self._placed = (c.node_id, where)
+
+    def _placed_whole(self, submap_id: int, submaps: Sequence[SubmapEntry]) -> bool:
+        """Whether the last solve placed the submap finished. One still active then took scans
+        the solve never saw, which a local SLAM failure may have turned."""
+        ids = submaps[submap_id].node_ids if submap_id < self._solved_submaps else None
+        return ids is not None and (not ids or ids[-1] < self._solved_nodes)
 
     def forget_solved(self, num_nodes: int, num_submaps: int) -> None:
         """A solve covered the first ``num_nodes`` nodes and placed ``num_submaps`` submaps:

@@ -221,8 +221,8 @@ class PoseGraph:
     def _gap_noise(self, distance: float, heading_drift: float | None) -> float:
         """The heading's 1σ per metre across a gap (see the options), and the search after it."""
         o = self.options
-        drift = o.gap_rotation_noise if heading_drift is None else abs(heading_drift)
-        noise = drift if heading_drift is None else max(o.gap_min_rotation_noise, drift)
+        floor, drift = o.gap_min_rotation_noise, heading_drift
+        noise = o.gap_rotation_noise if drift is None else max(floor, abs(drift))
         self.gap_search.gap(distance, noise)
         return noise
 
