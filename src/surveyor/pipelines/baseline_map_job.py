@@ -42,11 +42,11 @@ from surveyor.mapping.probability_grid import ProbabilityGrid
 from surveyor.mapping.scan_input import ScanInput
 from surveyor.mapping.scan_queue import NONFINITE_SCAN_STAMP, ScanQueue
 from surveyor.pipelines.log_source import LogSource, time_window
+from surveyor.pipelines.map_feed import map_inputs
 from surveyor.pipelines.map_job import (
     MappingResult,
     Progress,
     choose_inputs,
-    map_inputs,
     repair_summary,
 )
 from surveyor.pipelines.map_mcap import ScanKeeper, write_map_views

@@ -40,7 +40,7 @@ from surveyor.odometry.fusion_run import FusionResult, fuse_messages
 from surveyor.odometry.fusion_topics import FusionTopics
 from surveyor.pipelines.localize_products import odometry_trajectory, write_localization_products
 from surveyor.pipelines.log_source import LogSource, time_window
-from surveyor.pipelines.map_job import feed, map_inputs, pick_scan_topic, pick_topics
+from surveyor.pipelines.map_feed import feed, map_inputs, pick_scan_topic, pick_topics
 from surveyor.pipelines.products import Products
 from surveyor.pipelines.profiles import AUTO, ScanStampProperties, choose_map_profile, with_profile
 from surveyor.sensors.stamp_quality import burst_fraction

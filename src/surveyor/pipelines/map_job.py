@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import time
 from collections import Counter
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -20,17 +21,29 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from surveyor.core.errors import InputError
-from surveyor.core.messages import Imu, LaserScan, Message, Odometry, TransformStamped, WheelState
 from surveyor.core.trajectory import Trajectory
-from surveyor.mapping.local_slam_stream import MapInputs, PhaseProgress, ScanProgress
+from surveyor.mapping.local_slam_stream import PhaseProgress, ScanProgress
 from surveyor.mapping.map_builder import MapBuilder, MapResult
 from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.map_state import MapState
-from surveyor.mapping.scan_input import ScanFilter
-from surveyor.odometry.wheel_params import WheelParams
 from surveyor.pipelines.log_source import LogSource, time_window
+from surveyor.pipelines.map_feed import (
+    MapTopics,
+    feed,
+    map_inputs,
+    pick_scan_topic,
+    pick_topics,
+)
 from surveyor.pipelines.map_mcap import ScanKeeper, write_map_views
 from surveyor.pipelines.map_resume import load_frozen_state, resume_point, resumed_result
+from surveyor.pipelines.odometry_led_trial import (
+    ClosureHistory,
+    ClosureRate,
+    TrialVerdict,
+    Watch,
+    run_trial,
+    wants_trial,
+)
 from surveyor.pipelines.products import Products
 from surveyor.pipelines.profiles import (
     AUTO,
@@ -58,50 +71,6 @@ class MappingResult:
     report: dict[str, object]
     warnings: list[str] = field(default_factory=list)
     profile: ProfileChoice | None = None
-
-
-@dataclass
-class MapTopics:
-    scan: str
-    odometry: str | None  # an Odometry or (integrated here) WheelState topic
-    wheels: bool  # the odometry topic carries WheelState messages
-    fused_imu: str | None  # fused with the odometry for the prediction
-    gravity_imu: str | None  # levels the scans
-    transforms: list[str]
-    rotation_imu: str | None = None  # no odometry: its gyro turns the prediction
-
-    def streamed(self) -> list[str]:
-        out = [self.scan] + ([self.odometry] if self.odometry else []) + self.transforms
-        for imu in (self.fused_imu, self.gravity_imu, self.rotation_imu):
-            if imu is not None and imu not in out:
-                out.append(imu)
-        return out
-
-
-def pick_scan_topic(src: LogSource, cfg: MapConfig) -> str:
-    """The LaserScan topic to map: the configured one, else the first."""
-    scan = src.pick("LaserScan", cfg.input.scan_topic)
-    if scan is None:
-        raise InputError(str(src.path), f"no LaserScan topic to map ({src.topic_list})")
-    return scan
-
-
-def pick_topics(src: LogSource, cfg: MapConfig, scan: str) -> MapTopics:
-    """The other topics to map from, as the configuration (with its profile) asks or, by
-    default, the first of each kind."""
-    c = cfg.input
-    odom = src.pick("Odometry", c.odom_topic) if c.use_odometry else None
-    wheels = False
-    if odom is None and c.use_odometry and c.odom_topic is None:
-        # No odometry topic but wheel encoders / speed+steering: integrate them.
-        odom = src.pick("WheelState")
-        wheels = odom is not None
-    imu = src.pick("Imu")
-    fused = imu if c.fuse_imu and odom is not None else None
-    rotation = imu if c.fuse_imu and odom is None else None
-    gravity = imu if cfg.local_slam.use_imu_gravity_alignment else None
-    tfs = src.topics_of("TransformStamped")
-    return MapTopics(scan, odom, wheels, fused, gravity, tfs, rotation)
 
 
 def measure_spacing(src: LogSource, cfg: MapConfig, scan_stamps: list[float]) -> ScanSpacing | None:
@@ -198,6 +167,17 @@ class _LogRead:
     first_scan: int  # index of its first scan among all the builder's scans
 
 
+@dataclass
+class _MapRun:
+    """One pass of graph SLAM over the logs, not yet written."""
+
+    cfg: MapConfig
+    builder: MapBuilder
+    reads: list[_LogRead]
+    result: MapResult
+    timeline: RunTimeline
+
+
 def _map_graph(
     paths: list[Path],
     out_dir: str | Path,
@@ -213,45 +193,43 @@ def _map_graph(
     resumed_from: Path | None = None,
 ) -> MappingResult:
     """Graph SLAM (``--method graph``); with several logs, one trajectory each, the profile
-    chosen from the first."""
-    cfg = config or MapConfig()
+    chosen from the first. The odometry-led trial (:mod:`surveyor.pipelines.odometry_led_trial`)
+    maps the logs a second time when the profile asks for it."""
+    user_cfg = config or MapConfig()
     wall0 = time.perf_counter()
     products = Products(out_dir)
-    builder: MapBuilder | None = None
-    timeline = RunTimeline(every=timeline_every)
-    reads: list[_LogRead] = []
-    for path in paths:
-        if reads and stop is not None and stop():
-            break
-        with LogSource(path, echo=cfg.input.echo) as src:
-            if builder is None:
-                scan_stamps, stamps, choice, cfg, topics = choose_inputs(src, cfg, profile)
-                if on_profile is not None:
-                    on_profile(choice)
-                products.config(cfg)  # as used, with the profile
-                builder = MapBuilder(
-                    cfg,
-                    map_inputs(cfg, src, topics, scan_filter(cfg.sensors)),
-                    _on_scan(timeline, progress, src.count(topics.scan)),
-                    on_phase,
-                    frozen,
-                    hold=skip_until is None,  # a resumed run's first part is optimized too
-                )
-                timeline.builder = builder
-                builder.trajectory_starts = trajectory_cuts(scan_stamps, cfg.input.split)
-            else:
-                scan = pick_scan_topic(src, cfg)
-                scan_stamps, topics = src.stamps(scan), pick_topics(src, cfg, scan)
-                builder.progress = _on_scan(timeline, progress, src.count(topics.scan))
-                builder.start_log(map_inputs(cfg, src, topics, scan_filter(cfg.sensors)))
-            reads.append(_read(builder, src, cfg, topics, scan_stamps, path, stop, skip_until))
-    assert builder is not None
-    timeline.sample_end()  # every scan matched, before the final phase
-    for r, (first, end) in zip(reads, _log_rows(reads, len(builder.scan_stamps)), strict=True):
-        if end == first:
-            raise InputError(str(r.path), f"no usable scans on {r.topics.scan}")
-    result = builder.finish()
-    timeline.finished()
+
+    def build(
+        cfg: MapConfig,
+        watch: Watch,
+        first: tuple[LogSource, list[float]] | None = None,
+    ) -> _MapRun | None:
+        run = (cfg, first, progress, on_phase, timeline_every, stop, watch, frozen, skip_until)
+        return _build(paths, *run)
+
+    history = ClosureHistory()
+    with LogSource(paths[0], echo=user_cfg.input.echo) as src:
+        scan_stamps, stamps, choice, cfg, topics = choose_inputs(src, user_cfg, profile)
+        if on_profile is not None:
+            on_profile(choice)
+        run = build(cfg, history.record, (src, scan_stamps))
+    assert run is not None  # only a trial is abandoned
+    trial: TrialVerdict | None = None
+    has_odometry, added_to = topics.odometry is not None, frozen is not None
+    if wants_trial(cfg.input.odometry_led_trial, choice, has_odometry, added_to) and not (
+        stop is not None and stop()
+    ):
+        if on_phase is not None:
+            on_phase("trial: mapping again, local SLAM led by odometry")
+        history.final = ClosureRate.of(run.result.stats)
+        outcome = run_trial(choice, user_cfg, build, lambda r: r.result.stats, history)
+        if not (stop is not None and stop()):  # a trial cut short says nothing
+            run = outcome.run or run
+            choice, trial = outcome.choice, outcome.verdict
+        if on_profile is not None:
+            on_profile(choice)
+    cfg, builder, reads, result = run.cfg, run.builder, run.reads, run.result
+    products.config(cfg)  # as used, with the profile
     if frozen is not None and resumed_from is not None:  # resumed: the whole log's trajectory
         result = resumed_result(result, builder, frozen, resumed_from)
     _write_products(products, cfg, builder, result, reads)
@@ -259,12 +237,75 @@ def _map_graph(
     report = _report(reads[0].path, cfg, reads[0].topics, choice, result, scans_read, wall)
     warnings = _log_warnings(reads, result)
     summary = _read_summary(reads, warnings, result.skipped)
-    report.update(summary, timeline=timeline.to_report())
+    report.update(summary, timeline=run.timeline.to_report())
     report["interrupted"] = _interruption(paths, reads, builder, stop)
     report["scan_stamp_burst_fraction"] = stamps.burst_fraction
     report["scan_spacing"] = None if stamps.spacing is None else asdict(stamps.spacing)
+    report["odometry_led_trial"] = None if trial is None else trial.to_report()
     products.report(report)
     return MappingResult(result.trajectory, report, warnings, choice)
+
+
+def _build(
+    paths: list[Path],
+    cfg: MapConfig,
+    first: tuple[LogSource, list[float]] | None,
+    progress: Progress | None,
+    on_phase: PhaseProgress | None,
+    timeline_every: int,
+    stop: Callable[[], bool] | None,
+    watch: Watch,
+    frozen: MapState | None,
+    skip_until: float | None,
+) -> _MapRun | None:
+    """Every log into a new builder, and its finished result (``first``: the first log, open,
+    and its scan stamps). ``watch(scans read, closures so far)`` true: reading stops and the
+    run is abandoned (None); a user's ``stop()`` maps what was read."""
+    builder: MapBuilder | None = None
+    timeline = RunTimeline(every=timeline_every)
+    reads: list[_LogRead] = []
+    watched = False
+
+    def halt() -> bool:
+        nonlocal watched
+        if stop is not None and stop():
+            return True
+        if builder is not None:
+            g = builder.graph
+            closures = ClosureRate(g.num_loop_closures, g.builder.searched)
+            watched = watched or watch(len(builder.scan_stamps), closures)
+        return watched
+
+    for path in paths:
+        if reads and halt():
+            break
+        opened = first if first is not None and path == paths[0] else None
+        with nullcontext(opened[0]) if opened else LogSource(path, echo=cfg.input.echo) as src:
+            scan = pick_scan_topic(src, cfg)
+            scan_stamps = opened[1] if opened else src.stamps(scan)
+            topics = pick_topics(src, cfg, scan)
+            inputs = map_inputs(cfg, src, topics, scan_filter(cfg.sensors))
+            on_scan = _on_scan(timeline, progress, src.count(topics.scan))
+            if builder is None:
+                builder = MapBuilder(
+                    cfg, inputs, on_scan, on_phase, frozen, hold=skip_until is None
+                )
+                timeline.builder = builder
+                builder.trajectory_starts = trajectory_cuts(scan_stamps, cfg.input.split)
+            else:
+                builder.progress = on_scan
+                builder.start_log(inputs)
+            reads.append(_read(builder, src, cfg, topics, scan_stamps, path, halt, skip_until))
+    assert builder is not None
+    if watched:
+        return None
+    timeline.sample_end()  # every scan matched, before the final phase
+    for r, (first_row, end) in zip(reads, _log_rows(reads, len(builder.scan_stamps)), strict=True):
+        if end == first_row:
+            raise InputError(str(r.path), f"no usable scans on {r.topics.scan}")
+    result = builder.finish()
+    timeline.finished()
+    return _MapRun(cfg, builder, reads, result, timeline)
 
 
 def _read(
@@ -402,48 +443,6 @@ def _on_scan(timeline: RunTimeline, progress: Progress | None, total: int) -> Sc
             progress(done, total, sec)
 
     return on_scan
-
-
-def map_inputs(
-    cfg: MapConfig, src: LogSource, topics: MapTopics, filters: ScanFilter | None = None
-) -> MapInputs:
-    """What the builder gets from the log: odometry, the wheel geometry, IMU fusion and
-    leveling, the scan filters."""
-    wheels = None
-    if topics.wheels or topics.fused_imu is not None:
-        wheels = cfg.input.wheels or WheelParams.of_reader(src.reader)
-    return MapInputs(
-        odometry=topics.odometry is not None,
-        wheels=wheels,
-        fuse_imu=topics.fused_imu is not None,
-        level_with_imu=topics.gravity_imu is not None,
-        rotate_with_imu=topics.rotation_imu is not None,
-        scan_filter=filters,
-    )
-
-
-def feed(
-    builder: MapBuilder,
-    stream: Iterable[tuple[str, Message]],
-    scan_topic: str,
-    stop: Callable[[], bool] | None = None,
-) -> int:
-    """Every message of the stream to the builder (until ``stop()`` says to stop); returns the
-    scans read on ``scan_topic``."""
-    scans = 0
-    for topic, msg in stream:
-        if stop is not None and stop():
-            break
-        if isinstance(msg, TransformStamped):
-            builder.add_transform(msg)
-        elif isinstance(msg, Imu):
-            builder.add_imu(msg)
-        elif isinstance(msg, (Odometry, WheelState)):
-            builder.add_odometry(msg)
-        elif isinstance(msg, LaserScan) and topic == scan_topic:
-            scans += 1
-            builder.add_scan(msg)
-    return scans
 
 
 def _report(

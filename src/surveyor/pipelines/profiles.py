@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from pydantic import BaseModel
 
@@ -25,6 +25,8 @@ AUTO = "auto"
 NONE = "none"
 DELIVERY_TIME_STAMPS = "delivery_time_stamps"
 SPARSE_SCANS = "sparse_scans"
+ODOMETRY_LED = "odometry_led"
+LAYER = "+"  # joins profile names applied one over the other: sparse_scans+odometry_led
 
 
 @dataclass
@@ -66,7 +68,7 @@ def choose_map_profile(
     if requested == NONE:
         return ProfileChoice(None, ["asked for with --profile none"])
     if requested != AUTO:
-        profile_data(requested)  # an unknown name is a ConfigError naming the known ones
+        layered_profile_data(requested)  # an unknown name is a ConfigError naming the known ones
         return ProfileChoice(requested, [f"asked for with --profile {requested}"])
     if stamps.burst_fraction > burst_threshold:
         return ProfileChoice(
@@ -94,12 +96,35 @@ def choose_map_profile(
     return ProfileChoice(None, reasons)
 
 
+def layered_profile_data(name: str) -> dict[str, Any]:
+    """The keys of ``a+b+...``: each profile's over the ones before it."""
+    out: dict[str, Any] = {}
+    for part in name.split(LAYER):
+        _merge(out, profile_data(part))
+    return out
+
+
+def _merge(into: dict[str, Any], data: dict[str, Any]) -> None:
+    for k, v in data.items():
+        if isinstance(v, dict) and isinstance(into.get(k), dict):
+            _merge(into[k], v)
+        else:
+            into[k] = v
+
+
 def with_profile(cfg: M, choice: ProfileChoice) -> M:
-    """``cfg`` with the chosen profile's keys, where the user left them at their defaults."""
+    """``cfg`` (as the user gave it) with the chosen profile's keys, where the user left them
+    at their defaults."""
     if choice.name is None:
         return cfg
-    out, choice.changed = apply_profile(cfg, profile_data(choice.name))
+    out, choice.changed = apply_profile(cfg, layered_profile_data(choice.name))
     return out
+
+
+def with_layer(choice: ProfileChoice, name: str, reason: str) -> ProfileChoice:
+    """``choice`` with profile ``name`` applied over it, for ``reason``."""
+    base = [] if choice.name is None else [choice.name]
+    return ProfileChoice(LAYER.join([*base, name]), [*choice.reasons, reason])
 
 
 def available_profiles() -> list[str]:

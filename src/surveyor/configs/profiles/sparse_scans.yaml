@@ -2,6 +2,8 @@
 # or per tens of degrees, or a slow scan rate). Chosen when the median odometry motion between
 # moving scans exceeds input.sparse_step_threshold or input.sparse_turn_threshold; `--profile none`
 # maps without it, `--set` overrides any key here.
+input:
+  odometry_led_trial: true  # odometry over a metre can be better than a scan match over it, or much worse: map both ways, keep the map that agrees with itself more
 local_slam:
   odometry_doubt_distance: .inf  # no pose-only rival: past matched motion says nothing of a metre-long step that odometry does not say better
   wide_search_below_score: 0.4  # odometry over a second or a metre can be wrong by more than the window: a poor match searches wider

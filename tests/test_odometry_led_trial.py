@@ -1,0 +1,70 @@
+"""The odometry-led trial keeps the map whose loop-closure searches found their place more
+often, and the odometry_led profile layers over the chosen one."""
+
+from __future__ import annotations
+
+import pytest
+
+from surveyor.core.errors import ConfigError
+from surveyor.mapping.map_config import MapConfig
+from surveyor.pipelines.odometry_led_trial import ClosureRate, judge_trial, wants_trial
+from surveyor.pipelines.profiles import (
+    ProfileChoice,
+    choose_map_profile,
+    layered_profile_data,
+    with_layer,
+    with_profile,
+)
+
+
+def test_the_map_with_more_closures_per_search_is_kept() -> None:
+    matched, led = ClosureRate(154, 1277), ClosureRate(161, 1267)
+    verdict = judge_trial(matched, led)
+    assert verdict.led
+    assert "odometry-led local SLAM kept" in verdict.reason
+    assert "161 loop closures in 1267 searches (12.7%)" in verdict.reason
+    lost = judge_trial(ClosureRate(89, 1262), ClosureRate(9, 852))
+    assert not lost.led and "scan-matched local SLAM kept" in lost.reason
+    assert lost.to_report()["kept"] == "scan_matched"
+    assert lost.to_report()["odometry_led"]["rate"] == pytest.approx(9 / 852)
+
+
+def test_a_tie_or_no_search_keeps_scan_matching() -> None:
+    assert not judge_trial(ClosureRate(10, 100), ClosureRate(20, 200)).led
+    assert not judge_trial(ClosureRate(0, 0), ClosureRate(0, 0)).led
+    assert ClosureRate.of({"loop_closure_constraints": 3, "loop_closure_searches": 0}).rate == 0
+
+
+def test_the_trial_runs_only_when_it_can_tell_something() -> None:
+    sparse = ProfileChoice("sparse_scans")
+    assert wants_trial(True, sparse, has_odometry=True, added_to=False)
+    assert not wants_trial(False, sparse, has_odometry=True, added_to=False)
+    assert not wants_trial(True, sparse, has_odometry=False, added_to=False)  # nothing to lead
+    assert not wants_trial(True, sparse, has_odometry=True, added_to=True)  # a saved map's way
+    led = ProfileChoice("sparse_scans+odometry_led")
+    assert not wants_trial(True, led, has_odometry=True, added_to=False)
+
+
+def test_odometry_led_layers_over_sparse_scans_and_the_users_keys_win() -> None:
+    data = layered_profile_data("sparse_scans+odometry_led")
+    assert data["local_slam"]["odometry_calibration"]["enabled"] is False  # the later layer
+    assert data["local_slam"]["submaps"]["num_range_data"] == 20  # the earlier one kept
+    user = MapConfig.model_validate({"local_slam": {"use_online_correlative_scan_matching": True}})
+    choice = with_layer(ProfileChoice("sparse_scans", ["far apart"]), "odometry_led", "trial")
+    assert choice.name == "sparse_scans+odometry_led" and choice.reasons == ["far apart", "trial"]
+    cfg = with_profile(user, choice)
+    assert cfg.local_slam.use_online_correlative_scan_matching is True
+    assert cfg.local_slam.odometry_calibration.enabled is False
+    assert cfg.local_slam.submaps.num_range_data == 20
+    assert cfg.input.odometry_led_trial is True  # sparse_scans asks for the trial
+    assert "local_slam.odometry_calibration.enabled" in choice.changed
+
+
+def test_a_layered_profile_can_be_asked_for_and_a_wrong_layer_is_refused() -> None:
+    from surveyor.pipelines.profiles import ScanStampProperties
+
+    stamps = ScanStampProperties("/scan", 0.0)
+    asked = choose_map_profile("sparse_scans+odometry_led", stamps, 0.1)
+    assert asked.name == "sparse_scans+odometry_led"
+    with pytest.raises(ConfigError, match="no profile 'odometry_lead'"):
+        choose_map_profile("sparse_scans+odometry_lead", stamps, 0.1)
