@@ -138,11 +138,25 @@ def carmen_runs(data: Path) -> tuple[list[Run], dict[str, np.ndarray]]:
     return runs, truths
 
 
+def trial_cell(report: dict) -> str:
+    """The odometry-led trial's verdict: closures per search of the odometry-led map against
+    the scan-matched one (at the scan it was abandoned at, if it was)."""
+    t = report.get("odometry_led_trial")
+    if not t:
+        return "—"
+    led, matched = t["odometry_led"]["rate"], t["scan_matched"]["rate"]
+    if t["abandoned_after_scans"] is not None:
+        by_then = t["scan_matched_by_then"]["rate"]
+        return f"abandoned after {t['abandoned_after_scans']} scans ({led:.1%} vs {by_then:.1%})"
+    kept = "led kept" if t["kept"] == "odometry_led" else "matched kept"
+    return f"{kept} ({led:.1%} vs {matched:.1%})"
+
+
 def carmen_table(runs: dict[str, Run], truths: dict[str, np.ndarray]) -> list[str]:
     rows = [
-        "| log | odometry | profile | ATE mean (m) | ATE RMSE (m) | target (m) | known in ref. | "
-        "exactly | walls p95 (m) | loop closures | wall (s) |",
-        "|---|---|---|---:|---:|---|---:|---:|---:|---:|---:|",
+        "| log | odometry | profile | odometry-led trial | ATE mean (m) | ATE RMSE (m) | "
+        "target (m) | known in ref. | exactly | walls p95 (m) | loop closures | wall (s) |",
+        "|---|---|---|---|---:|---:|---|---:|---:|---:|---:|---:|",
     ]
     misses: list[str] = []
     for name, (_stem, peer) in CARMEN.items():
@@ -164,7 +178,9 @@ def carmen_table(runs: dict[str, Run], truths: dict[str, np.ndarray]) -> list[st
             if known < KNOWN_MUST:
                 misses.append(f"{key} known in reference {known:.2f} < {KNOWN_MUST}")
             rows.append(
-                f"| {name} | {what} | {r.report.get('profile') or 'none'} | {mean:.3f} | "
+                f"| {name} | {what} | {r.report.get('profile') or 'none'} | "
+                f"{trial_cell(r.report)} | "
+                f"{trial_cell(r.report)} | {mean:.3f} | "
                 f"{rmse:.3f} | "
                 f"{target} | {known:.2f} | {exact:.2f} | {p95:.3f} | "
                 f"{r.report.get('loop_closure_constraints')} | {r.wall:.0f} |"
@@ -223,9 +239,10 @@ def relations_on(out: Path, rel_path: Path, kept: np.ndarray) -> float:
 
 def bag_table(runs: dict[str, Run], data: Path) -> list[str]:
     rows = [
-        "| log | variant | profile | scans | rel. error (m) | full rate, same relations (m) | "
+        "| log | variant | profile | odometry-led trial | scans | rel. error (m) | "
+        "full rate, same relations (m) | "
         "ratio | must | known in ref. | exactly | walls p95 (m) | wall (s) |",
-        "|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|",
+        "|---|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|",
     ]
     misses: list[str] = []
     for name in BAGS:
@@ -249,6 +266,7 @@ def bag_table(runs: dict[str, Run], data: Path) -> list[str]:
             )
             rows.append(
                 f"| {name} | {what} | {r.report.get('profile') or 'none'} | "
+                f"{trial_cell(r.report)} | "
                 f"{r.report.get('scans_used')} | "
                 f"{err:.4f} | {base:.4f} | {ratio:.2f} | ≤ {must} | {known:.2f} | {exact:.2f} | "
                 f"{p95:.3f} | "

@@ -1,6 +1,6 @@
 """The robustness suite's short form (benchmarks/bench_robustness.py has all of it): a sparse
-CARMEN log with realistically corrupted odometry, its map's consistency with the corrected
-poses' map, and a log with every stamp written as 0."""
+CARMEN log with its perfect odometry and with realistically corrupted odometry, the map's
+consistency with the corrected poses' map, and a log with every stamp written as 0."""
 
 from __future__ import annotations
 
@@ -21,6 +21,9 @@ from tests.conftest import LogMapper, need
 # corridor mapped twice or turned lies where the reference knows nothing. Consistent suite maps
 # measure 0.85-0.94; aces with one 45° wrong turn mid-log (two rotated halves) measured 0.58.
 MIN_KNOWN_IN_REFERENCE = 0.8
+# The suite's must for the corrected logs mapped with their own (perfect) odometry: SLAM must
+# not make them worse than this ATE at the scanner.
+PERFECT_MUST_M = 0.05
 
 
 @pytest.fixture(scope="module")
@@ -51,8 +54,25 @@ def test_corrupted_odometry_on_a_sparse_log_is_corrected(
     run = mapped_log(corrupted_aces[0])
     assert run.report["profile"] == "sparse_scans"
     assert run.report["scan_spacing"]["step_m"] > 0.5
+    trial = run.report["odometry_led_trial"]  # odometry led it astray: scan matching kept
+    assert trial["kept"] == "scan_matched"
+    assert trial["odometry_led"]["rate"] < trial["scan_matched"]["rate"]
     err = ate_in_order(run.trajectory("scan_poses.tum"), truth, Alignment.SE2).summary()
-    assert err["ate_mean_m"] < 0.57
+    assert err["ate_mean_m"] < PERFECT_MUST_M  # the corrected poses are its odometry7
+
+
+def test_perfect_odometry_on_a_sparse_log_is_not_made_worse(
+    aces: tuple[Path, np.ndarray], mapped_log: LogMapper
+) -> None:
+    """The corrected poses as odometry: the odometry-led trial's map agrees with itself at
+    more revisits, is kept, and stays within the must of the corrected poses."""
+    src, truth = aces
+    run = mapped_log(src)
+    assert run.report["profile"] == "sparse_scans+odometry_led"
+    assert run.report["odometry_led_trial"]["kept"] == "odometry_led"
+    assert "odometry-led local SLAM kept" in run.output
+    err = ate_in_order(run.trajectory("scan_poses.tum"), truth, Alignment.SE2).summary()
+    assert err["ate_mean_m"] < PERFECT_MUST_M
 
 
 def test_the_map_from_corrupted_odometry_matches_the_corrected_poses_map(
@@ -77,4 +97,4 @@ def test_a_log_stamped_all_zero_maps_in_file_order(
     assert run.report["scans_used"] == len(truth)
     assert any("every record is stamped 0 s" in p for p in run.report["problems"])
     err = ate_in_order(run.trajectory("scan_poses.tum"), truth, Alignment.SE2).summary()
-    assert err["ate_mean_m"] < 0.5
+    assert err["ate_mean_m"] < PERFECT_MUST_M  # the corrected poses are its odometry

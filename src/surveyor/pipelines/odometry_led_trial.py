@@ -87,8 +87,11 @@ class TrialVerdict:
         return {
             "kept": ODOMETRY_LED if self.led else "scan_matched",
             "abandoned_after_scans": None if self.abandoned_at is None else self.abandoned_at[0],
-            "scan_matched": vars(self.scan_matched) | {"rate": self.scan_matched.rate},
-            "odometry_led": vars(self.odometry_led) | {"rate": self.odometry_led.rate},
+            "scan_matched_by_then": None
+            if self.abandoned_at is None
+            else _rate(self.abandoned_at[1]),
+            "scan_matched": _rate(self.scan_matched),
+            "odometry_led": _rate(self.odometry_led),
         }
 
 
@@ -128,6 +131,10 @@ class TrialWatch:
             return False
         self.stopped = (scans, now, ref)
         return True
+
+
+def _rate(c: ClosureRate) -> dict[str, Any]:
+    return {"closures": c.closures, "searches": c.searches, "rate": c.rate}
 
 
 def judge_trial(scan_matched: ClosureRate, odometry_led: ClosureRate) -> TrialVerdict:

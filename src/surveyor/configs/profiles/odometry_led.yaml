@@ -8,3 +8,6 @@ local_slam:
   use_online_correlative_scan_matching: false  # no search around the prediction: least squares from odometry's pose
   odometry_calibration:
     enabled: false  # odometry is taken as it is: there is no search error here to tell its own from
+  least_squares:
+    translation_weight: 100.0  # kept only where odometry is the better of the two over a step: least squares nudges the prediction, ten times Cartographer's pull
+    rotation_weight: 400.0  # the same for the heading, now odometry's
