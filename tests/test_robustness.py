@@ -58,7 +58,7 @@ def test_corrupted_odometry_on_a_sparse_log_is_corrected(
     assert trial["kept"] == "scan_matched"
     assert trial["odometry_led"]["rate"] < trial["scan_matched"]["rate"]
     err = ate_in_order(run.trajectory("scan_poses.tum"), truth, Alignment.SE2).summary()
-    assert err["ate_mean_m"] < PERFECT_MUST_M  # the corrected poses are its odometry7
+    assert err["ate_mean_m"] < 0.57
 
 
 def test_perfect_odometry_on_a_sparse_log_is_not_made_worse(
