@@ -179,7 +179,6 @@ def carmen_table(runs: dict[str, Run], truths: dict[str, np.ndarray]) -> list[st
                 misses.append(f"{key} known in reference {known:.2f} < {KNOWN_MUST}")
             rows.append(
                 f"| {name} | {what} | {r.report.get('profile') or 'none'} | "
-                f"{trial_cell(r.report)} | "
                 f"{trial_cell(r.report)} | {mean:.3f} | "
                 f"{rmse:.3f} | "
                 f"{target} | {known:.2f} | {exact:.2f} | {p95:.3f} | "
@@ -315,7 +314,10 @@ def main() -> None:
             f"a cell in two maps of one building), must ≥ {KNOWN_MUST}; exactly is the share "
             "the reference knows itself (`b_known_in_a`); walls p95 is the "
             "95th percentile distance of the map's walls to the reference's (information: "
-            "it leaves out what lies outside the reference's known area).",
+            "it leaves out what lies outside the reference's known area). Odometry-led trial: "
+            "loop closures per search of the map made again with local SLAM led by odometry "
+            "against the scan-matched map's (at the scan the trial was abandoned at, if it "
+            "was); the profile says which map was kept.",
             "",
             *carmen_table({r.name: r for r in runs}, truths),
             "",
@@ -329,7 +331,8 @@ def main() -> None:
             "the scanner over the relations whose two scans the variant kept, against the "
             "full-rate run "
             "on the same relations; map consistency (known in ref. within 0.1 m, must ≥ "
-            f"{KNOWN_MUST}; exactly; walls p95) against the full-rate run's map.",
+            f"{KNOWN_MUST}; exactly; walls p95) against the full-rate run's map; the "
+            "odometry-led trial as in the table above.",
             "",
             *bag_table({r.name: r for r in runs_b}, args.data),
             "",
