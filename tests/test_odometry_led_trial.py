@@ -3,18 +3,28 @@ often, and the odometry_led profile layers over the chosen one."""
 
 from __future__ import annotations
 
-import pytest
+import json
+from pathlib import Path
 
+import pytest
+from typer.testing import CliRunner
+
+from surveyor.cli.main import app
 from surveyor.core.errors import ConfigError
+from surveyor.eval.ate import ate
+from surveyor.io.tum import read_tum
 from surveyor.mapping.map_config import MapConfig
 from surveyor.pipelines.odometry_led_trial import ClosureRate, judge_trial, wants_trial
 from surveyor.pipelines.profiles import (
     ProfileChoice,
+    ScanStampProperties,
     choose_map_profile,
     layered_profile_data,
     with_layer,
     with_profile,
 )
+
+runner = CliRunner()
 
 
 def test_the_map_with_more_closures_per_search_is_kept() -> None:
@@ -61,10 +71,36 @@ def test_odometry_led_layers_over_sparse_scans_and_the_users_keys_win() -> None:
 
 
 def test_a_layered_profile_can_be_asked_for_and_a_wrong_layer_is_refused() -> None:
-    from surveyor.pipelines.profiles import ScanStampProperties
-
     stamps = ScanStampProperties("/scan", 0.0)
     asked = choose_map_profile("sparse_scans+odometry_led", stamps, 0.1)
     assert asked.name == "sparse_scans+odometry_led"
     with pytest.raises(ConfigError, match="no profile 'odometry_lead'"):
         choose_map_profile("sparse_scans+odometry_lead", stamps, 0.1)
+
+
+@pytest.fixture(scope="module")
+def sparse_sim(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The office at one scan a second (about a metre apart), wheel odometry with the
+    simulator's noise: clean scans that match better than that odometry."""
+    out = tmp_path_factory.mktemp("sparse_sim")
+    r = runner.invoke(
+        app, ["sim", "office", "-o", str(out), "--seed", "1", "--set", "lidar.rate=1"]
+    )
+    assert r.exit_code == 0, r.output
+    return out
+
+
+def test_on_clean_scans_the_trial_keeps_scan_matching(sparse_sim: Path, tmp_path: Path) -> None:
+    """Scan-matched local SLAM is the truer map here (0.003 m against the odometry-led 0.03 m
+    when forced), and the trial finds it by the closures alone."""
+    out = tmp_path / "map"
+    r = runner.invoke(app, ["map", str(sparse_sim / "sim.mcap"), "-o", str(out), "--no-mcap"])
+    assert r.exit_code == 0, r.output
+    report = json.loads((out / "report.json").read_text())
+    assert report["profile"] == "sparse_scans"
+    trial = report["odometry_led_trial"]
+    assert trial["kept"] == "scan_matched"
+    assert trial["odometry_led"]["rate"] < trial["scan_matched"]["rate"]
+    assert "scan-matched local SLAM kept" in r.output
+    err = ate(read_tum(out / "trajectory.tum"), read_tum(sparse_sim / "ground_truth.tum"))
+    assert err.summary()["ate_mean_m"] < 0.01

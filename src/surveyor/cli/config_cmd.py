@@ -52,7 +52,8 @@ def show(
 ) -> None:
     """Print the effective configuration, one commented line per option."""
     from surveyor.core.config import apply_profile, load_config
-    from surveyor.core.config_docs import config_text, header, profile_data, read_comments, render
+    from surveyor.core.config_docs import config_text, header, read_comments, render
+    from surveyor.pipelines.profiles import layered_profile_data
 
     with cli_errors():
         model = _model(job)
@@ -60,7 +61,7 @@ def show(
         cfg = load_config(model, config, list(set_ or []))
         notes: dict[str, str] = {}
         if profile is not None and profile != "none":
-            cfg, changed = apply_profile(cfg, profile_data(profile))
+            cfg, changed = apply_profile(cfg, layered_profile_data(profile))
             notes = {k: f"← profile {profile}" for k in changed}
         _echo(header(text) + "\n" + render(cfg.model_dump(mode="json"), read_comments(text), notes))
 

@@ -189,6 +189,7 @@ def _run(
     from surveyor.mapping.hector_slam import HectorOptions
     from surveyor.mapping.map_config import MapConfig
     from surveyor.pipelines.map_job import map_log
+    from surveyor.pipelines.odometry_led_trial import TRIAL_PHASE
 
     hector_sets = [o.removeprefix("hector.") for o in overrides if o.startswith("hector.")]
     if hector_sets and method != "hector":
@@ -198,9 +199,15 @@ def _run(
     cfg = load_config(MapConfig, config, overrides)
     with job_progress("mapping", "scans", quiet) as bar:
         task = bar.add_task("reading the log", total=None, rtf="")
-        progress = rtf_progress(bar, task, digits=1, every=25, description="matching scans")
+        matching = [rtf_progress(bar, task, digits=1, every=25, description="matching scans")]
+
+        def progress(done: int, total: int, log_seconds: float) -> None:
+            matching[0](done, total, log_seconds)
 
         def on_phase(name: str) -> None:
+            if name == TRIAL_PHASE:  # the log read again: its own count and real-time factor
+                what = f"{TRIAL_PHASE}: matching scans"
+                matching[0] = rtf_progress(bar, task, digits=1, every=25, description=what)
             start_phase(bar, task, name)
 
         def on_profile(choice: ProfileChoice) -> None:

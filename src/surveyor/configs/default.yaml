@@ -186,7 +186,7 @@ local_slam:  # matching each scan against the active submap (Cartographer's loca
   least_squares:  # refinement of the pose on the submap's probability grid (Ceres scan matcher)
     occupied_space_weight: 1.0  # weight of the (1 − probability) residuals of the scan points
     translation_weight: 10.0  # weight of the pull toward the predicted position (residual in m)
-    rotation_weight: 40.0  # weight of the pull toward the correlative heading (residual in rad)
+    rotation_weight: 40.0  # weight of the pull toward the correlative heading, or the predicted one with the correlative off (residual in rad)
     max_iterations: 20  # least-squares iterations at most
     function_tolerance: 1.0e-06  # stop when the cost falls by less than this fraction
     parameter_tolerance: 1.0e-08  # stop when the step is below this (m / rad)

@@ -37,6 +37,7 @@ from surveyor.pipelines.map_feed import (
 from surveyor.pipelines.map_mcap import ScanKeeper, write_map_views
 from surveyor.pipelines.map_resume import load_frozen_state, resume_point, resumed_result
 from surveyor.pipelines.odometry_led_trial import (
+    TRIAL_PHASE,
     ClosureHistory,
     ClosureRate,
     TrialVerdict,
@@ -220,7 +221,7 @@ def _map_graph(
         stop is not None and stop()
     ):
         if on_phase is not None:
-            on_phase("trial: mapping again, local SLAM led by odometry")
+            on_phase(TRIAL_PHASE)
         history.final = ClosureRate.of(run.result.stats)
         outcome = run_trial(choice, user_cfg, build, lambda r: r.result.stats, history)
         if not (stop is not None and stop()):  # a trial cut short says nothing

@@ -95,6 +95,7 @@ class TrialVerdict:
         }
 
 
+TRIAL_PHASE = "odometry-led trial"  # the phase the job names while it maps the log again
 Watch = Callable[[int, "ClosureRate"], bool]  # scans read, closures so far -> abandon the run
 
 
