@@ -222,8 +222,7 @@ def _map_graph(
     ):
         if on_phase is not None:
             on_phase(TRIAL_PHASE)
-        history.final = ClosureRate.of(run.result.stats)
-        outcome = run_trial(choice, user_cfg, build, lambda r: r.result.stats, history)
+        outcome = run_trial(choice, user_cfg, build, lambda r: r.result.stats, run, history)
         if not (stop is not None and stop()):  # a trial cut short says nothing
             run = outcome.run or run
             choice, trial = outcome.choice, outcome.verdict

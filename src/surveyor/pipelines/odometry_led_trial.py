@@ -12,10 +12,9 @@ keeps scan-matched local SLAM. The choice is the profile ``odometry_led`` layere
 chosen one, with both figures in the report.
 
 A trial that has lost its way costs most (searches that find nothing, in windows grown with the
-uncertainty: five times the first map's time on the thinned intel bag), so it is abandoned as
-soon as its rate falls under half the first map's at the same scan, once it has searched
-enough for the rate to mean something. Lost trials measure a tenth of the first map's rate,
-perfect odometry at least as much as it.
+uncertainty), so it is abandoned as soon as its rate falls under half the first map's at the
+same scan, once it has searched enough for the rate to mean something. benchmarks/RESULTS.md
+has the rates of both maps on perfect and corrupted odometry.
 """
 
 from __future__ import annotations
@@ -105,7 +104,6 @@ class ClosureHistory:
 
     every: int = 25
     at: dict[int, ClosureRate] = field(default_factory=dict)
-    final: ClosureRate = ClosureRate(0, 0)  # the finished run's, set by the job
 
     def record(self, scans: int, now: ClosureRate) -> bool:
         """Sample the run (never stops it)."""
@@ -170,15 +168,16 @@ def run_trial(
     user_cfg: M,
     build: Callable[[M, Watch], R | None],
     stats: Callable[[R], Mapping[str, object]],
+    first_run: R,
     history: ClosureHistory,
 ) -> TrialOutcome[R]:
     """Map again (``build``: the configuration, a watch that may abandon the run) with the
-    odometry_led profile over ``choice``, and judge against the first run, whose closures
-    ``history`` sampled as it went."""
+    odometry_led profile over ``choice`` (``user_cfg``: the configuration as the user gave
+    it), and judge against ``first_run``, whose closures ``history`` sampled as it went."""
     led_choice = with_layer(choice, ODOMETRY_LED, "")
     watch = TrialWatch(history)
     led = build(with_profile(user_cfg, led_choice), watch.hopeless)
-    first = history.final
+    first = ClosureRate.of(stats(first_run))
     if led is None:
         verdict = abandoned_trial(watch, first)
     else:
