@@ -104,3 +104,20 @@ def test_on_clean_scans_the_trial_keeps_scan_matching(sparse_sim: Path, tmp_path
     assert "scan-matched local SLAM kept" in r.output
     err = ate(read_tum(out / "trajectory.tum"), read_tum(sparse_sim / "ground_truth.tum"))
     assert err.summary()["ate_mean_m"] < 0.01
+
+
+def test_an_open_yard_with_a_short_range_scanner_runs_the_trial(tmp_path: Path) -> None:
+    """The yard at an 8 m range: most rays find nothing, few_returns is chosen and the log is
+    mapped both ways."""
+    sim = tmp_path / "sim"
+    args = ["--set", "lidar.max_range=8.0", "--duration", "30"]
+    r = runner.invoke(app, ["sim", "loop", "-o", str(sim), "--seed", "1", *args])
+    assert r.exit_code == 0, r.output
+    out = tmp_path / "map"
+    r = runner.invoke(app, ["map", str(sim / "sim.mcap"), "-o", str(out), "--no-mcap", "--quiet"])
+    assert r.exit_code == 0, r.output
+    report = json.loads((out / "report.json").read_text())
+    assert report["scan_return_share"] < 0.5
+    assert report["profile"] in ("few_returns", "few_returns+odometry_led")
+    assert report["odometry_led_trial"]["kept"] in ("scan_matched", "odometry_led")
+    assert "input.odometry_led_trial" in report["profile_reasons"][-1]

@@ -17,6 +17,7 @@ input:  # which topics and frames the job reads, and how odometry enters
   burst_threshold: 0.1  # fraction of scan stamps in bursts above which they are taken as delivery times: chooses delivery_time_stamps
   sparse_step_threshold: 0.2  # m, median odometry distance between moving scans above which they count as sparse: chooses sparse_scans
   sparse_turn_threshold: 0.08726646259971647  # rad (5°), median odometry turn between moving scans above which they count as sparse
+  few_returns_threshold: 0.5  # median share of a scan's beams with a return under which most rays find nothing: chooses few_returns
   odometry_led_trial: false  # map the log a second time with the odometry_led profile over the chosen one, and keep the map with more loop closures per search (sparse_scans sets it)
   start_poses: {}  # known starts of later trajectories, K: [x, y, yaw] in the first trajectory's start frame; the others are searched for
   split: 1  # trajectories the log is cut into (equal durations): local SLAM afresh at each cut, no odometry across, start pose unknown and searched for

@@ -42,6 +42,9 @@ class MapInputOptions(BaseModel):
     # which the scans count as sparse and the sparse_scans profile is chosen.
     sparse_step_threshold: float = Field(0.2, gt=0.0)
     sparse_turn_threshold: float = Field(math.radians(5.0), gt=0.0)
+    # Median share of a scan's beams with a return under which the scans have few returns
+    # and the few_returns profile is chosen.
+    few_returns_threshold: float = Field(0.5, ge=0.0, le=1.0)
     # Map a second time with the odometry_led profile over the chosen one and keep the map
     # that agrees with itself at more revisits (loop closures per search).
     odometry_led_trial: bool = False

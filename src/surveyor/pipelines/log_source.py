@@ -18,10 +18,11 @@ from typing import Any
 
 from surveyor.core.arrays import F64
 from surveyor.core.errors import InputError
-from surveyor.core.messages import EchoMode, Message, Odometry
+from surveyor.core.messages import EchoMode, LaserScan, Message, Odometry
 from surveyor.io.log_reader import LogReader, TopicInfo, open_log, timed_messages, topic_list
 from surveyor.io.read_report import ReadReport
 from surveyor.sensors.clock_sync import ClockOffset, SampleCollector
+from surveyor.sensors.scan_returns import return_share
 from surveyor.sensors.sensor_pipeline import (
     PrescanResult,
     SensorOptions,
@@ -206,6 +207,18 @@ class LogSource:
         """Every header stamp on ``topic`` (an extra pass over that topic alone)."""
         with self._side_pass():
             return [m.stamp for _, m in self.reader.messages([topic])]
+
+    def scan_stamps_and_returns(self, topic: str) -> tuple[list[float], list[float]]:
+        """Every header stamp on the LaserScan ``topic`` and each scan's share of beams with a
+        return (one extra pass over that topic alone)."""
+        stamps: list[float] = []
+        shares: list[float] = []
+        with self._side_pass():
+            for _, m in self.reader.messages([topic]):
+                stamps.append(m.stamp)
+                if isinstance(m, LaserScan):
+                    shares.append(return_share(m))
+        return stamps, shares
 
     def odometry_poses(self, topic: str) -> tuple[list[float], list[F64]]:
         """Stamps and planar poses of the Odometry messages on ``topic`` (an extra pass)."""

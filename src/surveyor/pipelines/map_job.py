@@ -57,6 +57,7 @@ from surveyor.pipelines.profiles import (
 from surveyor.pipelines.read_loss import read_loss
 from surveyor.pipelines.run_timeline import DEFAULT_EVERY, RunTimeline
 from surveyor.pipelines.scan_filters import scan_filter
+from surveyor.sensors.scan_returns import median_return_share
 from surveyor.sensors.scan_spacing import ScanSpacing, scan_spacing
 from surveyor.sensors.stamp_quality import burst_fraction
 
@@ -88,11 +89,17 @@ def choose_inputs(
     """The scan topic's stamps and their properties, the profile they choose, the configuration
     with that profile, and the topics to map from (picked after the profile: it may drop some)."""
     scan = pick_scan_topic(src, cfg)
-    scan_stamps = src.stamps(scan)
+    scan_stamps, shares = src.scan_stamps_and_returns(scan)
     stamps = ScanStampProperties(
-        scan, burst_fraction(scan_stamps), measure_spacing(src, cfg, scan_stamps)
+        scan,
+        burst_fraction(scan_stamps),
+        measure_spacing(src, cfg, scan_stamps),
+        median_return_share(shares),
     )
-    sparse = SparseThresholds(cfg.input.sparse_step_threshold, cfg.input.sparse_turn_threshold)
+    c = cfg.input
+    sparse = SparseThresholds(
+        c.sparse_step_threshold, c.sparse_turn_threshold, c.few_returns_threshold
+    )
     choice = choose_map_profile(profile, stamps, cfg.input.burst_threshold, sparse)
     cfg = with_profile(cfg, choice)
     return scan_stamps, stamps, choice, cfg, pick_topics(src, cfg, scan)
@@ -241,6 +248,7 @@ def _map_graph(
     report["interrupted"] = _interruption(paths, reads, builder, stop)
     report["scan_stamp_burst_fraction"] = stamps.burst_fraction
     report["scan_spacing"] = None if stamps.spacing is None else asdict(stamps.spacing)
+    report["scan_return_share"] = stamps.return_share
     report["odometry_led_trial"] = None if trial is None else trial.to_report()
     products.report(report)
     return MappingResult(result.trajectory, report, warnings, choice)

@@ -25,6 +25,7 @@ AUTO = "auto"
 NONE = "none"
 DELIVERY_TIME_STAMPS = "delivery_time_stamps"
 SPARSE_SCANS = "sparse_scans"
+FEW_RETURNS = "few_returns"
 ODOMETRY_LED = "odometry_led"
 LAYER = "+"  # joins profile names applied one over the other: sparse_scans+odometry_led
 
@@ -36,14 +37,17 @@ class ScanStampProperties:
     topic: str
     burst_fraction: float  # share of consecutive scan-stamp gaps under 0.2 × the median gap
     spacing: ScanSpacing | None = None  # motion between scans by odometry; None: no odometry
+    return_share: float | None = None  # median share of a scan's beams with a return
 
 
 @dataclass(frozen=True)
 class SparseThresholds:
-    """Median motion between moving scans above which the log counts as sparse."""
+    """Median motion between moving scans above which the log counts as sparse; median share
+    of returning beams under which its scans have few returns."""
 
     step_m: float = 0.2
     turn_rad: float = 0.08726646259971647
+    return_share: float = 0.5
 
 
 @dataclass
@@ -64,7 +68,8 @@ def choose_map_profile(
     sparse: SparseThresholds | None = None,
 ) -> ProfileChoice:
     """The profile a mapping run uses: ``requested`` unless it is ``auto``. Bursty stamps
-    choose delivery_time_stamps; else scans far apart (``sparse``) choose sparse_scans."""
+    choose delivery_time_stamps; else scans far apart (``sparse``) choose sparse_scans; else
+    scans with few returning beams choose few_returns."""
     if requested == NONE:
         return ProfileChoice(None, ["asked for with --profile none"])
     if requested != AUTO:
@@ -93,6 +98,15 @@ def choose_map_profile(
         )
         if far:
             return ProfileChoice(SPARSE_SCANS, reasons[::-1])
+    share = stamps.return_share
+    if share is not None:
+        few = share < limits.return_share
+        reasons.append(
+            f"{share:.0%} of a scan's beams return (median), "
+            f"{'under' if few else 'over'} input.few_returns_threshold {limits.return_share:.0%}"
+        )
+        if few:
+            return ProfileChoice(FEW_RETURNS, reasons[::-1])
     return ProfileChoice(None, reasons)
 
 

@@ -11,3 +11,4 @@ local_slam:
   least_squares:
     translation_weight: 100.0  # kept only where odometry is the better of the two over a step: least squares nudges the prediction, ten times Cartographer's pull
     rotation_weight: 400.0  # the same for the heading, now odometry's
+  prior_check_weights: null  # no rival match with a weak prior: where odometry leads, a match on the scan alone is what it is trusted over
