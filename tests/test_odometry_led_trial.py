@@ -121,3 +121,23 @@ def test_an_open_yard_with_a_short_range_scanner_runs_the_trial(tmp_path: Path) 
     assert report["profile"] in ("few_returns", "few_returns+odometry_led")
     assert report["odometry_led_trial"]["kept"] in ("scan_matched", "odometry_led")
     assert "input.odometry_led_trial" in report["profile_reasons"][-1]
+
+
+def test_a_trial_cut_short_keeps_the_first_map(sparse_sim: Path, tmp_path: Path) -> None:
+    """Asked to stop while the log is mapped again: the first map, read to its end, is written
+    as it was, with no verdict and no interruption reported."""
+    from surveyor.pipelines.map_job import map_log
+    from surveyor.pipelines.odometry_led_trial import TRIAL_PHASE
+
+    phases: list[str] = []
+    result = map_log(
+        sparse_sim / "sim.mcap",
+        tmp_path,
+        on_phase=phases.append,
+        stop=lambda: TRIAL_PHASE in phases,
+    )
+    assert TRIAL_PHASE in phases
+    assert result.report["interrupted"] is None
+    assert result.report["odometry_led_trial"] is None
+    assert result.report["profile"] == "sparse_scans"
+    assert len(read_tum(tmp_path / "trajectory.tum")) == result.report["scans_used"] == 125

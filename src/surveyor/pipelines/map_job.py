@@ -211,22 +211,22 @@ def _map_graph(
         cfg: MapConfig,
         watch: Watch,
         first: tuple[LogSource, list[float]] | None = None,
+        trial: bool = True,  # a trial stopped by the user is abandoned, not mapped in part
     ) -> _MapRun | None:
         run = (cfg, first, progress, on_phase, timeline_every, stop, watch, frozen, skip_until)
-        return _build(paths, *run)
+        return _build(paths, *run, abandon_on_stop=trial)
 
     history = ClosureHistory()
     with LogSource(paths[0], echo=user_cfg.input.echo) as src:
         scan_stamps, stamps, choice, cfg, topics = choose_inputs(src, user_cfg, profile)
         if on_profile is not None:
             on_profile(choice)
-        run = build(cfg, history.record, (src, scan_stamps))
+        run = build(cfg, history.record, (src, scan_stamps), trial=False)
     assert run is not None  # only a trial is abandoned
+    interrupted = _interruption(paths, run.reads, run.builder, stop)  # before any trial
     trial: TrialVerdict | None = None
-    has_odometry, added_to = topics.odometry is not None, frozen is not None
-    if wants_trial(cfg.input.odometry_led_trial, choice, has_odometry, added_to) and not (
-        stop is not None and stop()
-    ):
+    asked, has_odometry = cfg.input.odometry_led_trial, topics.odometry is not None
+    if not interrupted and wants_trial(asked, choice, has_odometry, frozen is not None):
         if on_phase is not None:
             on_phase(TRIAL_PHASE)
         outcome = run_trial(choice, user_cfg, build, lambda r: r.result.stats, run, history)
@@ -245,7 +245,7 @@ def _map_graph(
     warnings = _log_warnings(reads, result)
     summary = _read_summary(reads, warnings, result.skipped)
     report.update(summary, timeline=run.timeline.to_report())
-    report["interrupted"] = _interruption(paths, reads, builder, stop)
+    report["interrupted"] = interrupted
     report["scan_stamp_burst_fraction"] = stamps.burst_fraction
     report["scan_spacing"] = None if stamps.spacing is None else asdict(stamps.spacing)
     report["scan_return_share"] = stamps.return_share
@@ -265,10 +265,12 @@ def _build(
     watch: Watch,
     frozen: MapState | None,
     skip_until: float | None,
+    abandon_on_stop: bool = False,
 ) -> _MapRun | None:
     """Every log into a new builder, and its finished result (``first``: the first log, open,
     and its scan stamps). ``watch(scans read, closures so far)`` true: reading stops and the
-    run is abandoned (None); a user's ``stop()`` maps what was read."""
+    run is abandoned (None); a user's ``stop()`` maps what was read (``abandon_on_stop``:
+    abandons it too)."""
     builder: MapBuilder | None = None
     timeline = RunTimeline(every=timeline_every)
     reads: list[_LogRead] = []
@@ -305,7 +307,7 @@ def _build(
                 builder.start_log(inputs)
             reads.append(_read(builder, src, cfg, topics, scan_stamps, path, halt, skip_until))
     assert builder is not None
-    if watched:
+    if watched or (abandon_on_stop and stop is not None and stop()):
         return None
     timeline.sample_end()  # every scan matched, before the final phase
     for r, (first_row, end) in zip(reads, _log_rows(reads, len(builder.scan_stamps)), strict=True):

@@ -158,7 +158,7 @@ def wants_trial(trial: bool, choice: ProfileChoice, has_odometry: bool, added_to
 
 @dataclass
 class TrialOutcome(Generic[R]):
-    verdict: TrialVerdict
+    verdict: TrialVerdict | None  # None: the trial was cut short before it could be judged
     choice: ProfileChoice  # the profile choice to report: the kept map's, the verdict added
     run: R | None  # the odometry-led run, when it is kept
 
@@ -171,12 +171,15 @@ def run_trial(
     first_run: R,
     history: ClosureHistory,
 ) -> TrialOutcome[R]:
-    """Map again (``build``: the configuration, a watch that may abandon the run) with the
+    """Map again (``build``: the configuration, a watch that may abandon the run; None when
+    abandoned, by the watch or from outside) with the
     odometry_led profile over ``choice`` (``user_cfg``: the configuration as the user gave
     it), and judge against ``first_run``, whose closures ``history`` sampled as it went."""
     led_choice = with_layer(choice, ODOMETRY_LED, "")
     watch = TrialWatch(history)
     led = build(with_profile(user_cfg, led_choice), watch.hopeless)
+    if led is None and watch.stopped is None:  # cut short from outside: nothing to judge
+        return TrialOutcome(None, choice, None)
     first = ClosureRate.of(stats(first_run))
     if led is None:
         verdict = abandoned_trial(watch, first)
