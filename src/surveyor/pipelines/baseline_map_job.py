@@ -41,14 +41,10 @@ from surveyor.mapping.odometry_input import OdometryInput
 from surveyor.mapping.probability_grid import ProbabilityGrid
 from surveyor.mapping.scan_input import ScanInput
 from surveyor.mapping.scan_queue import NONFINITE_SCAN_STAMP, ScanQueue
+from surveyor.pipelines.log_profile import choose_inputs
 from surveyor.pipelines.log_source import LogSource, time_window
 from surveyor.pipelines.map_feed import map_inputs
-from surveyor.pipelines.map_job import (
-    MappingResult,
-    Progress,
-    choose_inputs,
-    repair_summary,
-)
+from surveyor.pipelines.map_job import MappingResult, Progress, repair_summary
 from surveyor.pipelines.map_mcap import ScanKeeper, write_map_views
 from surveyor.pipelines.products import Products
 from surveyor.pipelines.profiles import (

@@ -26,6 +26,7 @@ from surveyor.mapping.local_slam_stream import PhaseProgress, ScanProgress
 from surveyor.mapping.map_builder import MapBuilder, MapResult
 from surveyor.mapping.map_config import MapConfig
 from surveyor.mapping.map_state import MapState
+from surveyor.pipelines.log_profile import choose_inputs
 from surveyor.pipelines.log_source import LogSource, time_window
 from surveyor.pipelines.map_feed import (
     MapTopics,
@@ -49,17 +50,10 @@ from surveyor.pipelines.products import Products
 from surveyor.pipelines.profiles import (
     AUTO,
     ProfileChoice,
-    ScanStampProperties,
-    SparseThresholds,
-    choose_map_profile,
-    with_profile,
 )
 from surveyor.pipelines.read_loss import read_loss
 from surveyor.pipelines.run_timeline import DEFAULT_EVERY, RunTimeline
 from surveyor.pipelines.scan_filters import scan_filter
-from surveyor.sensors.scan_returns import median_return_share
-from surveyor.sensors.scan_spacing import ScanSpacing, scan_spacing
-from surveyor.sensors.stamp_quality import burst_fraction
 
 if TYPE_CHECKING:
     from surveyor.mapping.hector_slam import HectorOptions
@@ -73,36 +67,6 @@ class MappingResult:
     report: dict[str, object]
     warnings: list[str] = field(default_factory=list)
     profile: ProfileChoice | None = None
-
-
-def measure_spacing(src: LogSource, cfg: MapConfig, scan_stamps: list[float]) -> ScanSpacing | None:
-    """How far apart the scans are by the odometry topic (None without one)."""
-    odom = src.pick("Odometry", cfg.input.odom_topic) if cfg.input.use_odometry else None
-    if odom is None:
-        return None
-    return scan_spacing(scan_stamps, *src.odometry_poses(odom))
-
-
-def choose_inputs(
-    src: LogSource, cfg: MapConfig, profile: str
-) -> tuple[Any, ScanStampProperties, ProfileChoice, MapConfig, MapTopics]:
-    """The scan topic's stamps and their properties, the profile they choose, the configuration
-    with that profile, and the topics to map from (picked after the profile: it may drop some)."""
-    scan = pick_scan_topic(src, cfg)
-    scan_stamps, shares = src.scan_stamps_and_returns(scan)
-    stamps = ScanStampProperties(
-        scan,
-        burst_fraction(scan_stamps),
-        measure_spacing(src, cfg, scan_stamps),
-        median_return_share(shares),
-    )
-    c = cfg.input
-    sparse = SparseThresholds(
-        c.sparse_step_threshold, c.sparse_turn_threshold, c.few_returns_threshold
-    )
-    choice = choose_map_profile(profile, stamps, cfg.input.burst_threshold, sparse)
-    cfg = with_profile(cfg, choice)
-    return scan_stamps, stamps, choice, cfg, pick_topics(src, cfg, scan)
 
 
 def map_log(
@@ -173,6 +137,7 @@ class _LogRead:
     loss: str
     kept: ScanKeeper
     first_scan: int  # index of its first scan among all the builder's scans
+    scan_stamps: Any  # every stamp on its scan topic, as read before mapping
 
 
 @dataclass
@@ -210,19 +175,21 @@ def _map_graph(
     def build(
         cfg: MapConfig,
         watch: Watch,
-        first: tuple[LogSource, list[float]] | None = None,
+        first: LogSource | None = None,
         trial: bool = True,  # a trial stopped by the user is abandoned, not mapped in part
     ) -> _MapRun | None:
-        run = (cfg, first, progress, on_phase, timeline_every, stop, watch, frozen, skip_until)
-        return _build(paths, *run, abandon_on_stop=trial)
+        run = (cfg, first, known, progress, on_phase, timeline_every, stop, watch, frozen)
+        return _build(paths, *run, skip_until, abandon_on_stop=trial)
 
     history = ClosureHistory()
     with LogSource(paths[0], echo=user_cfg.input.echo) as src:
         scan_stamps, stamps, choice, cfg, topics = choose_inputs(src, user_cfg, profile)
         if on_profile is not None:
             on_profile(choice)
-        run = build(cfg, history.record, (src, scan_stamps), trial=False)
+        known = {paths[0]: scan_stamps}
+        run = build(cfg, history.record, src, trial=False)
     assert run is not None  # only a trial is abandoned
+    known.update((r.path, r.scan_stamps) for r in run.reads)  # the trial reads them again
     interrupted = _interruption(paths, run.reads, run.builder, stop)  # before any trial
     trial: TrialVerdict | None = None
     asked, has_odometry = cfg.input.odometry_led_trial, topics.odometry is not None
@@ -257,7 +224,8 @@ def _map_graph(
 def _build(
     paths: list[Path],
     cfg: MapConfig,
-    first: tuple[LogSource, list[float]] | None,
+    first: LogSource | None,
+    known_stamps: dict[Path, Any],
     progress: Progress | None,
     on_phase: PhaseProgress | None,
     timeline_every: int,
@@ -267,32 +235,34 @@ def _build(
     skip_until: float | None,
     abandon_on_stop: bool = False,
 ) -> _MapRun | None:
-    """Every log into a new builder, and its finished result (``first``: the first log, open,
-    and its scan stamps). ``watch(scans read, closures so far)`` true: reading stops and the
-    run is abandoned (None); a user's ``stop()`` maps what was read (``abandon_on_stop``:
-    abandons it too)."""
+    """Every log into a new builder, and its finished result (``first``: the first log, open;
+    ``known_stamps``: scan stamps already read). ``watch(scans read, closures so far)`` true:
+    reading stops and the run is abandoned (None); so does a user's ``stop()`` with
+    ``abandon_on_stop``, else what was read is mapped."""
     builder: MapBuilder | None = None
     timeline = RunTimeline(every=timeline_every)
     reads: list[_LogRead] = []
     watched = False
 
+    seen = -1  # scans the watch last looked at: it is asked once per scan, not per message
+
     def halt() -> bool:
-        nonlocal watched
+        nonlocal watched, seen
         if stop is not None and stop():
             return True
-        if builder is not None:
-            g = builder.graph
-            closures = ClosureRate(g.num_loop_closures, g.builder.searched)
-            watched = watched or watch(len(builder.scan_stamps), closures)
+        if builder is not None and not watched and len(builder.scan_stamps) != seen:
+            seen, g = len(builder.scan_stamps), builder.graph
+            watched = watch(seen, ClosureRate(g.num_loop_closures, g.builder.searched))
         return watched
 
     for path in paths:
         if reads and halt():
             break
-        opened = first if first is not None and path == paths[0] else None
-        with nullcontext(opened[0]) if opened else LogSource(path, echo=cfg.input.echo) as src:
+        opened = first if path == paths[0] else None
+        with nullcontext(opened) if opened else LogSource(path, echo=cfg.input.echo) as src:
             scan = pick_scan_topic(src, cfg)
-            scan_stamps = opened[1] if opened else src.stamps(scan)
+            scan_stamps = known_stamps.get(path)
+            scan_stamps = src.stamps(scan) if scan_stamps is None else scan_stamps
             topics = pick_topics(src, cfg, scan)
             inputs = map_inputs(cfg, src, topics, scan_filter(cfg.sensors))
             on_scan = _on_scan(timeline, progress, src.count(topics.scan))
@@ -343,7 +313,9 @@ def _read(
     scans_read = feed(builder, kept.wrap(window), topics.scan, stop)
     builder.drain()
     loss = read_loss(src.read_report, topics.scan, scan_stamps, src.count(topics.scan))
-    return _LogRead(path, topics, scans_read, src.read_report, src.sensor_report, loss, kept, first)
+    return _LogRead(
+        path, topics, scans_read, src.read_report, src.sensor_report, loss, kept, first, scan_stamps
+    )
 
 
 def _write_products(
